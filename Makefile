@@ -1,0 +1,29 @@
+# One-command set-up: every target creates .venv and installs the project when needed.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+EXAMPLE := examples/shirt_mean.gsl.json
+DEMO_OUT := out/demo
+
+.PHONY: demo test bench clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[test,sim]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/python -m gslc.demo $(EXAMPLE) $(DEMO_OUT)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	$(BIN)/python bench/parse.py
+	$(BIN)/python bench/codec.py
+	$(BIN)/python bench/lower.py
+
+clean:
+	rm -rf $(VENV) out

@@ -1,0 +1,62 @@
+"""The `gslc` command line: argument parsing only; each command is a module in
+`gslc.commands` that calls the library API.
+
+Exit codes (every command): 0 success / clean, 1 diagnostics at error level (or `--check`
+found work), 2 usage or I/O error.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from . import __version__
+
+# command name → module in gslc.commands (each defines `add_arguments(parser)` and `run(args)`)
+COMMANDS = {
+    "lint": "lint",
+    "fmt": "fmt",
+    "encode": "codec",
+    "decode": "codec",
+    "roundtrip": "codec",
+}
+
+EXIT_OK, EXIT_DIAGNOSTICS, EXIT_USAGE = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        self.print_usage(sys.stderr)
+        print(f"gslc: error: {message}", file=sys.stderr)
+        raise SystemExit(EXIT_USAGE)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="gslc", description="Compiler-style toolchain for PatternGSL sewing patterns.")
+    parser.add_argument("--version", action="version", version=f"gslc {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, module in COMMANDS.items():
+        mod = importlib.import_module(f"gslc.commands.{module}")
+        p = sub.add_parser(name, help=mod.HELP[name], description=mod.HELP[name])
+        mod.add_arguments(name, p)
+        p.set_defaults(_module=mod)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not args.command:
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    try:
+        return args._module.run(args.command, args)
+    except KeyboardInterrupt:
+        print("gslc: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())

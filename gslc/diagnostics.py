@@ -1,0 +1,171 @@
+"""One Diagnostic type and the registry of every code gslc reports.
+
+Each code is declared once here, with its severity and a one-line summary;
+`docs/diagnostics.md` is generated from this table (`python -m gslc.diagnostics`)
+and a test keeps the two in sync.
+"""
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field, replace
+from typing import Iterable
+
+
+class Severity(str, enum.Enum):
+    ERROR = "error"
+    WARNING = "warning"
+    INFO = "info"
+
+
+@dataclass(frozen=True)
+class Span:
+    """A source range: 1-based line and column, 0-based character offsets [start, end)."""
+
+    line: int
+    column: int
+    end_line: int
+    end_column: int
+    start: int
+    end: int
+
+
+# JSON path inside a document: keys and list indices, e.g. ("panels", 3, "edges", 1, "params").
+Path = tuple
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    code: str
+    message: str
+    severity: Severity
+    path: Path = ()
+    span: Span | None = None
+    help: str | None = None
+    fix: str | None = None  # what a repair changed (repair passes) or would change
+    file: str | None = None
+
+    def with_span(self, span: Span | None) -> "Diagnostic":
+        return replace(self, span=span)
+
+    def to_json(self) -> dict:
+        out = {
+            "code": self.code,
+            "severity": self.severity.value,
+            "message": self.message,
+            "path": list(self.path),
+            "file": self.file,
+        }
+        if self.span:
+            s = self.span
+            out["span"] = {"line": s.line, "column": s.column, "end_line": s.end_line,
+                           "end_column": s.end_column, "start": s.start, "end": s.end}
+        if self.help:
+            out["help"] = self.help
+        if self.fix:
+            out["fix"] = self.fix
+        return out
+
+
+@dataclass(frozen=True)
+class Code:
+    code: str
+    severity: Severity
+    title: str
+    explanation: str
+
+
+E, W, I = Severity.ERROR, Severity.WARNING, Severity.INFO
+
+_CODES = [
+    # --- GSL0xx: reading and syntax -----------------------------------------------------
+    Code("GSL001", E, "invalid JSON syntax", "The text is not JSON: an unexpected character or token was found. The message says what was found and what the grammar expected at that point."),
+    Code("GSL002", E, "unexpected end of input", "The document stops before the JSON value is complete (typically a truncated model output)."),
+    Code("GSL003", E, "input is not UTF-8", "GSL documents are UTF-8 text."),
+    Code("GSL004", E, "duplicate key", "An object has the same key twice; JSON parsers disagree on which value wins, so GSL forbids it."),
+    Code("GSL005", E, "non-finite number", "NaN, Infinity or a number too large for a double appears; GSL numbers are finite."),
+    Code("GSL006", E, "cannot read file", "The file does not exist or cannot be read."),
+    Code("GSL007", E, "document nested too deeply", "The JSON nests deeper than any GSL document can."),
+    # --- GSL1xx: document structure ---------------------------------------------------
+    Code("GSL101", E, "missing field", "A required field is absent."),
+    Code("GSL102", E, "wrong type", "A field has the wrong JSON type (e.g. a string where a number belongs)."),
+    Code("GSL103", W, "unknown field", "A field that GSL does not define; it is dropped by `gslc fmt`."),
+    Code("GSL104", E, "wrong array length", "A fixed-size array (a point, a translation, curve parameters) has the wrong number of elements."),
+    Code("GSL105", E, "unknown edge type", "An edge's `type` is not one of line, quadratic, cubic, circle."),
+    Code("GSL106", E, "invalid value", "A value is outside its domain (a negative count, a side other than front/back, a flag other than 0/1)."),
+    Code("GSL107", E, "unsupported format version", "`meta.version` names a GSL version this gslc does not read."),
+    # --- GSL2xx: consistency inside the document --------------------------------------
+    Code("GSL201", E, "meta count mismatch", "`meta.panel_count` / `meta.stitch_count` differs from the number of panels / stitches."),
+    Code("GSL202", W, "ids out of order", "Panel ids must be 1..P and stitch ids 1..S, in order; `gslc fmt` renumbers them. A repeated id is an error."),
+    Code("GSL203", E, "edge count differs from vertex count", "A panel's vertex loop of n vertices needs exactly n edges (edge i runs from vertex i to vertex i+1 mod n)."),
+    Code("GSL204", E, "samples on a straight edge", "Line edges carry no samples."),
+    Code("GSL205", E, "wrong number of samples", "A curved edge carries exactly `meta.samples` (N_s) sample points."),
+    Code("GSL206", E, "stitch reference out of range", "A stitch names a panel id that does not exist or an edge index past that panel's edge count."),
+    Code("GSL207", E, "side disagrees with translation", "`side` is front when t_z >= 0 and back when t_z < 0."),
+    Code("GSL208", W, "samples disagree with the curve", "The sample points are further from the curve given by the parameters than quantization explains; the parameters win (see GSL209 for the opposite case)."),
+    Code("GSL209", W, "curve parameters recovered from samples", "Curve parameters were missing or unusable, and were fitted to the sample points."),
+    Code("GSL210", W, "panels not in canonical order", "Panels are sorted by name in canonical GSL; `gslc fmt` reorders them (stitches follow)."),
+    Code("GSL211", E, "duplicate panel name", "Two panels share a name."),
+    Code("GSL212", E, "arc flag disagrees with sagitta", "A circle's large_arc flag must be 1 exactly when its relative sagitta exceeds 0.5."),
+    Code("GSL213", E, "stitch uses an edge twice", "An edge may belong to at most one stitch, and a stitch may not join an edge to itself."),
+    # --- GSL3xx: canonical form -------------------------------------------------------
+    Code("GSL301", W, "number not at canonical precision", "The number carries more decimals than its field's canonical precision; `gslc fmt` rounds it."),
+    Code("GSL302", I, "not in canonical layout", "The document is valid but not byte-identical to its canonical printing; run `gslc fmt`."),
+    Code("GSL303", W, "stitches not in canonical order", "Stitches are ordered by their (panel id, edge index) ends in canonical GSL; `gslc fmt` reorders them."),
+    # --- GSL4xx: panel geometry (analysis passes) ---------------------------------------
+    Code("GSL401", E, "panel has fewer than 3 vertices", "A panel needs at least three vertices to enclose an area."),
+    Code("GSL402", E, "duplicate consecutive vertices", "Two consecutive vertices coincide, giving a zero-length edge."),
+    Code("GSL403", E, "panel outline self-intersects", "The panel's boundary (curves included) crosses itself."),
+    Code("GSL404", E, "panel has no area", "The panel's outline encloses (nearly) zero area."),
+    Code("GSL405", W, "edge loop is clockwise", "Panel loops run counter-clockwise in GSL (GarmentCode's normalized edge loops)."),
+    Code("GSL406", W, "curve control point far off the chord", "A Bézier control point lies further from the edge than its chord length times the limit; likely a corrupt parameter."),
+    Code("GSL407", E, "circle radius shorter than half the chord", "No circle of that radius passes through both ends of the edge."),
+    Code("GSL408", W, "short edge", "An edge is shorter than the short-edge threshold; the repair merges it."),
+    Code("GSL409", E, "coordinate out of range", "A coordinate is implausibly large for a garment (beyond the documented limit)."),
+    # --- GSL5xx: stitches (analysis passes) --------------------------------------------
+    Code("GSL501", W, "stitched edge lengths differ", "The two edges of a stitch differ in length by more than the tolerance; the message gives the ratio."),
+    Code("GSL502", W, "panel has no stitches", "An orphan panel is not connected to the rest of the garment."),
+    Code("GSL503", W, "stitch joins a panel to itself across its sides", "Informational: a stitch between two edges of one panel."),
+    Code("GSL504", W, "stitch orientation looks flipped", "Pairing the edges the other way round (right_wrong) would bring their ends much closer in 3D."),
+    Code("GSL505", W, "duplicate stitch", "The same pair of edges is stitched twice."),
+    # --- GSL6xx: repairs (each says what changed) ----------------------------------------
+    Code("GSL601", I, "merged short collinear edge", "A repair merged an edge shorter than the threshold into its neighbour and re-indexed stitches."),
+    Code("GSL602", I, "dropped invalid panel", "A repair removed a panel that cannot be meshed, and its stitches."),
+    Code("GSL603", I, "dropped invalid stitch", "A repair removed a stitch with a bad or duplicate reference."),
+    Code("GSL604", I, "reversed edge loop", "A repair reversed a clockwise panel loop (edges, curves and stitches follow)."),
+    Code("GSL605", I, "snapped near-duplicate vertices", "A repair merged vertices closer than the snap distance."),
+    Code("GSL606", I, "clamped numeric outlier", "A repair clamped a curve parameter or coordinate to its documented limit."),
+    # --- GSL7xx: GarmentCode codec ------------------------------------------------------
+    Code("GSL701", E, "not a GarmentCode specification", "The JSON lacks `pattern.panels` or has the wrong shape."),
+    Code("GSL702", W, "edges do not chain", "A panel's edges are not [i, i+1 mod n]; they were re-chained by following endpoints."),
+    Code("GSL703", W, "invalid stitch reference dropped", "A GarmentCode stitch names a missing panel or edge and was dropped."),
+    Code("GSL704", W, "legacy curvature form", "A legacy `curvature: [u, v]` or absolute coordinates were converted."),
+    Code("GSL705", E, "cannot encode panel", "A panel lacks usable vertices or edges."),
+]
+
+CODES: dict[str, Code] = {c.code: c for c in _CODES}
+
+
+def make(code: str, message: str, path: Path = (), *, help: str | None = None,
+         fix: str | None = None, severity: Severity | None = None) -> Diagnostic:
+    """Create a diagnostic for a registered code (its severity unless overridden)."""
+    c = CODES[code]
+    return Diagnostic(code, message, severity or c.severity, tuple(path), None, help, fix)
+
+
+def has_errors(diags: Iterable[Diagnostic]) -> bool:
+    return any(d.severity is Severity.ERROR for d in diags)
+
+
+def render_markdown() -> str:
+    lines = ["# gslc diagnostics", "",
+             "Every code gslc reports, generated from `gslc/diagnostics.py` "
+             "(`python -m gslc.diagnostics > docs/diagnostics.md`). Codes are stable: a code is never "
+             "reused for another meaning.", "",
+             "| code | severity | title | meaning |", "|---|---|---|---|"]
+    for c in _CODES:
+        lines.append(f"| `{c.code}` | {c.severity.value} | {c.title} | {c.explanation} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    print(render_markdown(), end="")

@@ -1,0 +1,533 @@
+"""GSL documents ↔ IR: the canonical printer and the checked document reader.
+
+The reader takes any JSON value (already parsed) and builds a `Garment`, reporting every
+structural and consistency problem as a `Diagnostic` with the JSON path it concerns; spans are
+attached later by `gslc.parse` (only when there is something to report).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from . import geometry
+from .diagnostics import Diagnostic, Severity, has_errors, make
+from .ir import (FORMAT_VERSION, Arc, Cubic, EdgeRef, Garment, Line, Meta, Panel, Placement,
+                 Quadratic, Stitch)
+
+COORD_DECIMALS = 2  # vertices, samples, translations, rotations, scale, w_ref
+PARAM_DECIMALS = 5  # relative curve parameters (Bézier controls, arc sagitta)
+SUPPORTED_VERSIONS = ("1.0",)
+MAX_ABS_COORD = 1e6  # GSL409 beyond this (text units)
+
+META_KEYS = ("version", "scale", "w_ref", "samples", "panel_count", "stitch_count")
+PANEL_KEYS = ("id", "name", "label", "side", "translation", "rotation", "vertices", "edges")
+EDGE_KEYS = ("type", "params", "samples", "label")
+STITCH_KEYS = ("stitch_id", "from_panel_id", "from_edge_index", "to_panel_id", "to_edge_index",
+               "right_wrong")
+PARAM_COUNT = {"line": 0, "quadratic": 2, "cubic": 4, "circle": 3}
+
+
+# ------------------------------------------------------------------------------ printing
+
+def _num(x: float, decimals: int) -> str:
+    s = f"{x:.{decimals}f}"
+    return s[1:] if s.startswith("-") and float(s) == 0.0 else s
+
+
+def _c(x: float) -> str:
+    return _num(x, COORD_DECIMALS)
+
+
+def _p(x: float) -> str:
+    return _num(x, PARAM_DECIMALS)
+
+
+def _pts(a: np.ndarray) -> str:
+    return "[" + ", ".join(f"[{_c(x)}, {_c(y)}]" for x, y in a) + "]"
+
+
+def _str(s: str) -> str:
+    import json
+
+    return json.dumps(s, ensure_ascii=False)
+
+
+def edge_params(edge) -> list[str]:
+    if isinstance(edge, Quadratic):
+        return [_p(edge.control[0]), _p(edge.control[1])]
+    if isinstance(edge, Cubic):
+        return [_p(v) for v in (*edge.control1, *edge.control2)]
+    if isinstance(edge, Arc):
+        return [_p(edge.sagitta), str(int(edge.large_arc)), str(int(edge.right))]
+    return []
+
+
+def _edge_text(edge, p0, p1, meta: Meta) -> str:
+    parts = [f'"type": "{edge.kind}"']
+    if not isinstance(edge, Line):
+        parts.append(f'"params": [{", ".join(edge_params(edge))}]')
+        pts = geometry.samples(edge, p0, p1, meta.samples) * meta.scale
+        parts.append(f'"samples": {_pts(pts)}')
+    if edge.label is not None:
+        parts.append(f'"label": {_str(edge.label)}')
+    return "{" + ", ".join(parts) + "}"
+
+
+def print_gsl(garment: Garment, compact: bool = False) -> str:
+    """Canonical GSL text of a garment (canonicalized first). `compact` drops all whitespace."""
+    g = garment.canonical()
+    m = g.meta
+    ids = {p.name: i + 1 for i, p in enumerate(g.panels)}
+    k = m.scale / m.w_ref
+    panels = []
+    for pid, p in enumerate(g.panels, 1):
+        t, r = p.placement.translation, p.placement.rotation
+        head = [f'"id": {pid}', f'"name": {_str(p.name)}']
+        if p.label is not None:
+            head.append(f'"label": {_str(p.label)}')
+        head.append(f'"side": "{p.side}"')
+        n = len(p.vertices)
+        edges = ",\n        ".join(
+            _edge_text(e, p.vertices[i], p.vertices[(i + 1) % n], m) for i, e in enumerate(p.edges))
+        panels.append(
+            "    {" + ", ".join(head) + ",\n"
+            f'      "translation": [{_c(t[0] * k)}, {_c(t[1] * k)}, {_c(t[2])}], '
+            f'"rotation": [{_c(r[0])}, {_c(r[1])}, {_c(r[2])}],\n'
+            f'      "vertices": {_pts(p.vertices * m.scale)},\n'
+            f'      "edges": [\n        {edges}\n      ]}}')
+    stitches = []
+    for sid, s in enumerate(g.stitches, 1):
+        txt = (f'{{"stitch_id": {sid}, "from_panel_id": {ids[s.a.panel]}, "from_edge_index": {s.a.edge}, '
+               f'"to_panel_id": {ids[s.b.panel]}, "to_edge_index": {s.b.edge}')
+        stitches.append("    " + txt + (', "right_wrong": 1}' if s.right_wrong else "}"))
+    meta = (f'"meta": {{"version": "{m.version}", "scale": {_c(m.scale)}, "w_ref": {_c(m.w_ref)}, '
+            f'"samples": {m.samples}, "panel_count": {len(g.panels)}, "stitch_count": {len(g.stitches)}}}')
+    text = ("{\n  " + meta + ',\n  "panels": [\n' + ",\n".join(panels) + "\n  ],\n"
+            '  "stitches": [' + ("\n" + ",\n".join(stitches) + "\n  " if stitches else "") + "]\n}\n")
+    if compact:
+        return compact_text(text)
+    return text
+
+
+def compact_text(text: str) -> str:
+    """Drop every whitespace character outside strings."""
+    out, in_str, esc = [], False, False
+    for ch in text:
+        if in_str:
+            out.append(ch)
+            if esc:
+                esc = False
+            elif ch == "\\":
+                esc = True
+            elif ch == '"':
+                in_str = False
+        elif ch == '"':
+            in_str = True
+            out.append(ch)
+        elif not ch.isspace():
+            out.append(ch)
+    return "".join(out) + "\n"
+
+
+# ------------------------------------------------------------------------------ reading
+
+class _Reader:
+    """Typed access to a JSON value with diagnostics that carry JSON paths."""
+
+    def __init__(self):
+        self.diags: list[Diagnostic] = []
+
+    def err(self, code, msg, path, **kw):
+        self.diags.append(make(code, msg, path, **kw))
+
+    def obj(self, v, path, what) -> dict | None:
+        if not isinstance(v, dict):
+            self.err("GSL102", f"{what} must be an object, found {_jtype(v)}", path)
+            return None
+        return v
+
+    def field(self, o: dict, key, path, what, required=True):
+        if key not in o:
+            if required:
+                self.err("GSL101", f"{what} has no `{key}`", path, help=f"add the `{key}` field")
+            return None
+        return o[key]
+
+    def unknown(self, o: dict, allowed, path, what):
+        for k in o:
+            if k not in allowed:
+                self.err("GSL103", f"unknown field `{k}` in {what}", path + (k,),
+                         help=f"{what} fields are: {', '.join(allowed)}")
+
+    def number(self, v, path, what, decimals=None) -> float | None:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            self.err("GSL102", f"{what} must be a number, found {_jtype(v)}", path)
+            return None
+        x = float(v)
+        if not math.isfinite(x):
+            self.err("GSL005", f"{what} is not finite", path)
+            return None
+        if abs(x) > MAX_ABS_COORD:
+            self.err("GSL409", f"{what} = {x:g} is out of range (|x| <= {MAX_ABS_COORD:g})", path)
+            return None
+        if decimals is not None and round(x, decimals) != x:
+            self.err("GSL301", f"{what} = {v!r} has more than {decimals} decimals", path,
+                     help="run `gslc fmt` to round it")
+        return x
+
+    def integer(self, v, path, what, lo=None) -> int | None:
+        if isinstance(v, bool) or not isinstance(v, int):
+            if isinstance(v, float) and v.is_integer():
+                self.err("GSL102", f"{what} must be an integer, found {v!r}", path)
+                return int(v)
+            self.err("GSL102", f"{what} must be an integer, found {_jtype(v)}", path)
+            return None
+        if lo is not None and v < lo:
+            self.err("GSL106", f"{what} must be >= {lo}, found {v}", path)
+            return None
+        return v
+
+    def flag(self, v, path, what) -> bool | None:
+        if isinstance(v, bool):
+            return v
+        if v in (0, 1) and not isinstance(v, float):
+            return bool(v)
+        self.err("GSL106", f"{what} must be 0 or 1, found {v!r}", path)
+        return None
+
+    def string(self, v, path, what) -> str | None:
+        if not isinstance(v, str):
+            self.err("GSL102", f"{what} must be a string, found {_jtype(v)}", path)
+            return None
+        return v
+
+    def array(self, v, path, what, length=None) -> list | None:
+        if not isinstance(v, list):
+            self.err("GSL102", f"{what} must be an array, found {_jtype(v)}", path)
+            return None
+        if length is not None and len(v) != length:
+            self.err("GSL104", f"{what} must have {length} elements, found {len(v)}", path)
+            return None
+        return v
+
+    def vector(self, v, path, what, length, decimals) -> list[float] | None:
+        arr = self.array(v, path, what, length)
+        if arr is None:
+            return None
+        vals = [self.number(x, path + (i,), f"{what}[{i}]", decimals) for i, x in enumerate(arr)]
+        return None if any(x is None for x in vals) else vals
+
+    def points(self, v, path, what, decimals) -> np.ndarray | None:
+        arr = self.array(v, path, what)
+        if arr is None:
+            return None
+        out = []
+        for i, p in enumerate(arr):
+            xy = self.vector(p, path + (i,), f"{what}[{i}]", 2, decimals)
+            if xy is None:
+                return None
+            out.append(xy)
+        return np.array(out, float).reshape(-1, 2)
+
+
+def _jtype(v) -> str:
+    if v is None:
+        return "null"
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
+            list: "an array", dict: "an object"}.get(type(v), type(v).__name__)
+
+
+@dataclass
+class ReadResult:
+    garment: Garment | None
+    diagnostics: list[Diagnostic]
+
+
+def read_document(doc: Any) -> ReadResult:
+    """Build the IR from a parsed GSL document, with every problem as a diagnostic.
+
+    Returns a garment whenever the structure allows one (possibly with consistency errors,
+    for the analysis and repair passes); None when it does not."""
+    r = _Reader()
+    root = r.obj(doc, (), "the document")
+    if root is None:
+        return ReadResult(None, r.diags)
+    r.unknown(root, ("meta", "panels", "stitches"), (), "the document")
+    meta, counts = _read_meta(r, r.field(root, "meta", (), "the document"))
+    panels_v = r.field(root, "panels", (), "the document")
+    stitches_v = r.field(root, "stitches", (), "the document")
+    panels, id_map = _read_panels(r, panels_v, meta)
+    stitches = _read_stitches(r, stitches_v, id_map) if id_map is not None else None
+    if counts is not None and panels is not None and counts[0] is not None and counts[0] != len(panels_v):
+        r.err("GSL201", f"meta.panel_count is {counts[0]} but there are {len(panels_v)} panels",
+              ("meta", "panel_count"), help=f"set panel_count to {len(panels_v)}")
+    if counts is not None and isinstance(stitches_v, list) and counts[1] is not None and counts[1] != len(stitches_v):
+        r.err("GSL201", f"meta.stitch_count is {counts[1]} but there are {len(stitches_v)} stitches",
+              ("meta", "stitch_count"), help=f"set stitch_count to {len(stitches_v)}")
+    if meta is None or panels is None or stitches is None:
+        return ReadResult(None, r.diags)
+    g = Garment(tuple(panels), tuple(stitches), meta)
+    if g.canonical().stitches != g.stitches:
+        r.err("GSL303", "stitches are not in canonical order", ("stitches",),
+              help="each stitch lists its lower (panel id, edge index) end first, stitches sorted by ends; "
+                   "`gslc fmt` reorders them")
+    return ReadResult(g, r.diags)
+
+
+def _read_meta(r: _Reader, v):
+    o = r.obj(v, ("meta",), "meta") if v is not None else None
+    if o is None:
+        return None, None
+    p = ("meta",)
+    r.unknown(o, META_KEYS, p, "meta")
+    version = r.field(o, "version", p, "meta")
+    if version is not None and r.string(version, p + ("version",), "meta.version") is not None \
+            and version not in SUPPORTED_VERSIONS:
+        r.err("GSL107", f"GSL version {version!r} is not supported (this gslc reads {', '.join(SUPPORTED_VERSIONS)})",
+              p + ("version",))
+        version = None
+    scale = _positive(r, r.field(o, "scale", p, "meta"), p + ("scale",), "meta.scale")
+    w_ref = _positive(r, r.field(o, "w_ref", p, "meta"), p + ("w_ref",), "meta.w_ref")
+    ns = r.field(o, "samples", p, "meta")
+    ns = r.integer(ns, p + ("samples",), "meta.samples", lo=1) if ns is not None else None
+    pc = r.field(o, "panel_count", p, "meta")
+    pc = r.integer(pc, p + ("panel_count",), "meta.panel_count", lo=0) if pc is not None else None
+    sc = r.field(o, "stitch_count", p, "meta")
+    sc = r.integer(sc, p + ("stitch_count",), "meta.stitch_count", lo=0) if sc is not None else None
+    if None in (version, scale, w_ref, ns):
+        return None, (pc, sc)
+    return Meta(scale=scale, samples=ns, w_ref=w_ref, version=version), (pc, sc)
+
+
+def _positive(r, v, path, what):
+    if v is None:
+        return None
+    x = r.number(v, path, what, COORD_DECIMALS)
+    if x is not None and x <= 0:
+        r.err("GSL106", f"{what} must be positive, found {x:g}", path)
+        return None
+    return x
+
+
+def _read_panels(r: _Reader, v, meta: Meta | None):
+    arr = r.array(v, ("panels",), "panels") if v is not None else None
+    if arr is None:
+        return None, None
+    panels, id_map, ok = [], {}, True
+    names = set()
+    for i, pv in enumerate(arr):
+        path = ("panels", i)
+        o = r.obj(pv, path, f"panels[{i}]")
+        if o is None:
+            ok = False
+            continue
+        pid = r.field(o, "id", path, f"panels[{i}]")
+        pid = r.integer(pid, path + ("id",), "panel id", lo=1) if pid is not None else None
+        if pid is not None and pid != i + 1:
+            r.err("GSL202", f"panel at position {i + 1} has id {pid}", path + ("id",),
+                  help="panel ids are 1..P in order; `gslc fmt` renumbers them")
+        if pid is not None and pid in id_map:
+            r.err("GSL202", f"panel id {pid} is used twice", path + ("id",), severity=Severity.ERROR)
+            pid = None
+        panel = _read_panel(r, o, path, meta)
+        if panel is None:
+            ok = False
+            continue
+        if panel.name in names:
+            r.err("GSL211", f"panel name {panel.name!r} is used twice", path + ("name",))
+            ok = False
+            continue
+        names.add(panel.name)
+        if pid is not None:
+            id_map[pid] = panel
+        panels.append(panel)
+    sorted_names = sorted(p.name for p in panels)
+    if ok and [p.name for p in panels] != sorted_names:
+        first = next(i for i, (a, b) in enumerate(zip(panels, sorted_names)) if a.name != b)
+        r.err("GSL210", f"panel {panels[first].name!r} is out of name order", ("panels", first, "name"),
+              help="canonical GSL sorts panels by name; `gslc fmt` reorders them")
+    return (panels if ok else None), id_map
+
+
+def _read_panel(r: _Reader, o: dict, path, meta: Meta | None) -> Panel | None:
+    what = f"panel {path[1] + 1}"
+    r.unknown(o, PANEL_KEYS, path, what)
+    name = r.field(o, "name", path, what)
+    name = r.string(name, path + ("name",), "panel name") if name is not None else None
+    if name is not None:
+        what = f"panel {name!r}"
+    label = o.get("label")
+    if label is not None:
+        label = r.string(label, path + ("label",), "panel label")
+    side = r.field(o, "side", path, what)
+    if side is not None and side not in ("front", "back"):
+        r.err("GSL106", f"{what}: side must be \"front\" or \"back\", found {side!r}", path + ("side",))
+        side = None
+    t = r.field(o, "translation", path, what)
+    t = r.vector(t, path + ("translation",), f"{what} translation", 3, COORD_DECIMALS) if t is not None else None
+    rot = r.field(o, "rotation", path, what)
+    rot = r.vector(rot, path + ("rotation",), f"{what} rotation", 3, COORD_DECIMALS) if rot is not None else None
+    verts = r.field(o, "vertices", path, what)
+    verts = r.points(verts, path + ("vertices",), f"{what} vertices", COORD_DECIMALS) if verts is not None else None
+    edges_v = r.field(o, "edges", path, what)
+    edges_v = r.array(edges_v, path + ("edges",), f"{what} edges") if edges_v is not None else None
+    if None in (name, t, rot) or verts is None or edges_v is None or meta is None:
+        return None
+    if len(edges_v) != len(verts):
+        r.err("GSL203", f"{what} has {len(verts)} vertices but {len(edges_v)} edges", path + ("edges",),
+              help="edge i runs from vertex i to vertex i+1 (mod n): give one edge per vertex")
+        return None
+    if side is not None and side != ("front" if t[2] >= 0 else "back"):
+        r.err("GSL207", f"{what} is marked {side} but t_z = {t[2]:g}", path + ("side",),
+              help=f"side is {'front' if t[2] >= 0 else 'back'} for this t_z")
+    vcm = verts / meta.scale
+    edges = []
+    for i, ev in enumerate(edges_v):
+        e = _read_edge(r, ev, path + ("edges", i), f"{what} edge {i}", vcm[i], vcm[(i + 1) % len(vcm)], meta)
+        if e is None:
+            return None
+        edges.append(e)
+    k = meta.w_ref / meta.scale
+    placement = Placement((t[0] * k, t[1] * k, t[2]), tuple(rot))
+    return Panel(name, vcm, tuple(edges), placement, label)
+
+
+def _read_edge(r: _Reader, v, path, what, p0, p1, meta: Meta):
+    o = r.obj(v, path, what)
+    if o is None:
+        return None
+    r.unknown(o, EDGE_KEYS, path, what)
+    kind = r.field(o, "type", path, what)
+    if kind is None or r.string(kind, path + ("type",), f"{what} type") is None:
+        return None
+    if kind not in PARAM_COUNT:
+        r.err("GSL105", f"{what} has unknown type {kind!r}", path + ("type",),
+              help="edge types are line, quadratic, cubic, circle")
+        return None
+    label = o.get("label")
+    if label is not None and r.string(label, path + ("label",), f"{what} label") is None:
+        label = None
+    if kind == "line":
+        for key in ("params", "samples"):
+            if key in o:
+                r.err("GSL204" if key == "samples" else "GSL104",
+                      f"{what} is a line and carries no {key}", path + (key,),
+                      help=f"remove `{key}` or give the edge a curve type")
+        return Line(label)
+    samples = None
+    if "samples" not in o:
+        r.err("GSL205", f"{what} is curved but has no samples (expected {meta.samples})", path,
+              help="`gslc fmt` adds them")
+    else:
+        samples = r.points(o["samples"], path + ("samples",), f"{what} samples", COORD_DECIMALS)
+        if samples is not None and len(samples) != meta.samples:
+            r.err("GSL205", f"{what} has {len(samples)} samples, expected {meta.samples}", path + ("samples",))
+            samples = None
+    samples_cm = None if samples is None else samples / meta.scale
+    edge = _edge_from_params(r, o, path, what, kind, label, p0, p1)
+    degenerate = bool(np.allclose(p0, p1))
+    if edge is None:
+        if samples_cm is None or degenerate:
+            return None
+        edge = geometry.fit_from_samples(kind, p0, p1, samples_cm, label)
+        r.err("GSL209", f"{what}: {kind} parameters recovered from its {len(samples_cm)} samples", path + ("params",),
+              fix=f"params = [{', '.join(edge_params(edge))}]")
+        return edge
+    if samples_cm is not None and not degenerate:
+        dev = float(np.abs(geometry.samples(edge, p0, p1, meta.samples) - samples_cm).max())
+        # quantization moves a sample by at most half a unit of the last decimal
+        tol = 0.5 * 10 ** -COORD_DECIMALS / meta.scale + 1e-9
+        if dev > 2 * tol:
+            r.err("GSL208", f"{what}: samples are up to {dev * 10:.2f} mm off the curve its params give",
+                  path + ("samples",), help="`gslc fmt` recomputes the samples from the params")
+    return edge
+
+
+def _edge_from_params(r: _Reader, o, path, what, kind, label, p0, p1):
+    if "params" not in o:
+        r.err("GSL101", f"{what} has no `params`", path, help=f"a {kind} edge has {PARAM_COUNT[kind]} params")
+        return None
+    arr = r.array(o["params"], path + ("params",), f"{what} params", PARAM_COUNT[kind])
+    if arr is None:
+        return None
+    pp = path + ("params",)
+    if kind == "circle":
+        s = r.number(arr[0], pp + (0,), f"{what} sagitta", PARAM_DECIMALS)
+        large = r.flag(arr[1], pp + (1,), f"{what} large_arc")
+        right = r.flag(arr[2], pp + (2,), f"{what} right")
+        if None in (s, large, right):
+            return None
+        if s <= 0:
+            r.err("GSL106", f"{what}: the sagitta must be positive, found {s:g}", pp + (0,))
+            return None
+        if large != (s > 0.5) and abs(s - 0.5) > 10 ** -PARAM_DECIMALS:
+            r.err("GSL212", f"{what}: large_arc = {int(large)} but the sagitta is {s:g}", pp + (1,),
+                  help=f"large_arc is {int(s > 0.5)} for this sagitta")
+        return Arc(s, large, right, label)
+    vals = [r.number(x, pp + (i,), f"{what} params[{i}]", PARAM_DECIMALS) for i, x in enumerate(arr)]
+    if any(x is None for x in vals):
+        return None
+    if kind == "quadratic":
+        return Quadratic((vals[0], vals[1]), label)
+    return Cubic((vals[0], vals[1]), (vals[2], vals[3]), label)
+
+
+def _read_stitches(r: _Reader, v, id_map: dict):
+    arr = r.array(v, ("stitches",), "stitches") if v is not None else None
+    if arr is None:
+        return None
+    out, used = [], {}
+    for i, sv in enumerate(arr):
+        path = ("stitches", i)
+        what = f"stitch {i + 1}"
+        o = r.obj(sv, path, what)
+        if o is None:
+            return None
+        r.unknown(o, STITCH_KEYS, path, what)
+        sid = r.field(o, "stitch_id", path, what)
+        sid = r.integer(sid, path + ("stitch_id",), "stitch id", lo=1) if sid is not None else None
+        if sid is not None and sid != i + 1:
+            r.err("GSL202", f"stitch at position {i + 1} has id {sid}", path + ("stitch_id",),
+                  help="stitch ids are 1..S in order; `gslc fmt` renumbers them")
+        ends = []
+        for end in ("from", "to"):
+            pk, ek = f"{end}_panel_id", f"{end}_edge_index"
+            pid, eid = r.field(o, pk, path, what), r.field(o, ek, path, what)
+            pid = r.integer(pid, path + (pk,), f"{what} {pk}", lo=1) if pid is not None else None
+            eid = r.integer(eid, path + (ek,), f"{what} {ek}", lo=0) if eid is not None else None
+            if pid is None or eid is None:
+                ends.append(None)
+                continue
+            panel = id_map.get(pid)
+            if panel is None:
+                r.err("GSL206", f"{what}: {pk} {pid} names no panel (ids are 1..{len(id_map)})",
+                      path + (pk,))
+                ends.append(None)
+            elif eid >= len(panel.edges):
+                r.err("GSL206", f"{what}: panel {panel.name!r} (id {pid}) has {len(panel.edges)} edges, "
+                      f"no edge {eid}", path + (ek,))
+                ends.append(None)
+            else:
+                ends.append(EdgeRef(panel.name, eid))
+        rw = o.get("right_wrong", 0)
+        rw = r.flag(rw, path + ("right_wrong",), f"{what} right_wrong")
+        if None in ends or rw is None:
+            continue
+        a, b = ends
+        if a == b:
+            r.err("GSL213", f"{what} joins edge {a.edge} of panel {a.panel!r} to itself", path)
+            continue
+        for ref, end in ((a, "from"), (b, "to")):
+            if ref in used:
+                r.err("GSL213", f"{what}: edge {ref.edge} of panel {ref.panel!r} is already in stitch {used[ref]}",
+                      path + (f"{end}_edge_index",), help="an edge belongs to at most one stitch")
+            used.setdefault(ref, i + 1)
+        out.append(Stitch(a, b, rw))
+    return out
+
+
+def is_clean(result: ReadResult) -> bool:
+    return result.garment is not None and not has_errors(result.diagnostics)

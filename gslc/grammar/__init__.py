@@ -1,0 +1,161 @@
+"""The grammars (`gsl.lark`: canonical PatternGSL; `json.lark`: any JSON, for positions) and
+the Lark parsers built from them, plus the span tree used to point diagnostics into the source."""
+from __future__ import annotations
+
+import functools
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import lark
+from lark import Transformer, v_args
+
+from ..diagnostics import Diagnostic, Span, make
+
+GRAMMAR_DIR = Path(__file__).parent
+
+
+def grammar_text(name: str = "gsl") -> str:
+    return (GRAMMAR_DIR / f"{name}.lark").read_text()
+
+
+@functools.lru_cache(maxsize=None)
+def canonical_parser() -> lark.Lark:
+    """LALR parser of canonical GSL (contextual lexer: the terminals overlap by design)."""
+    return lark.Lark(grammar_text("gsl"), parser="lalr", lexer="contextual")
+
+
+class JNode:
+    """A JSON value with its source span; objects keep their (key, node) pairs in order."""
+
+    __slots__ = ("kind", "value", "items", "span")
+
+    def __init__(self, kind, value, items, span):
+        self.kind, self.value, self.items, self.span = kind, value, items, span
+
+
+def _span(meta_or_tok) -> Span:
+    m = meta_or_tok
+    return Span(m.line, m.column, m.end_line, m.end_column,
+                getattr(m, "start_pos", None), getattr(m, "end_pos", None))
+
+
+@v_args(meta=True)
+class _ToJNode(Transformer):
+    def string(self, meta, c):
+        return JNode("string", json.loads(c[0]), None, _span(c[0]))
+
+    def number(self, meta, c):
+        return JNode("number", json.loads(c[0]), None, _span(c[0]))
+
+    def true(self, meta, c):
+        return JNode("bool", True, None, _span(meta))
+
+    def false(self, meta, c):
+        return JNode("bool", False, None, _span(meta))
+
+    def null(self, meta, c):
+        return JNode("null", None, None, _span(meta))
+
+    def array(self, meta, c):
+        return JNode("array", None, [x for x in c if x is not None], _span(meta))
+
+    def pair(self, meta, c):
+        return (json.loads(c[0]), c[1], _span(c[0]))
+
+    def object(self, meta, c):
+        return JNode("object", None, [x for x in c if x is not None], _span(meta))
+
+
+@functools.lru_cache(maxsize=None)
+def json_parser() -> lark.Lark:
+    return lark.Lark(grammar_text("json"), parser="lalr", lexer="basic", propagate_positions=True,
+                     maybe_placeholders=True, transformer=_ToJNode())
+
+
+def span_tree(text: str) -> JNode:
+    """Parse JSON text into a JNode tree (raises lark exceptions on syntax errors)."""
+    return json_parser().parse(text)
+
+
+def locate(root: JNode, path) -> Span | None:
+    """Span of the node at a JSON path; the deepest existing ancestor when the path is absent."""
+    node = root
+    for step in path:
+        nxt = None
+        if node.kind == "object" and isinstance(step, str):
+            for k, v, _ in node.items:
+                if k == step:
+                    nxt = v
+                    break
+        elif node.kind == "array" and isinstance(step, int) and 0 <= step < len(node.items):
+            nxt = node.items[step]
+        if nxt is None:
+            break
+        node = nxt
+    return node.span
+
+
+def duplicate_keys(root: JNode) -> list[tuple[tuple, Span]]:
+    """(path, span of the repeated key) of every duplicate key in the tree."""
+    out, stack = [], [(root, ())]
+    while stack:
+        node, path = stack.pop()
+        if node.kind == "object":
+            seen = set()
+            for k, v, kspan in node.items:
+                if k in seen:
+                    out.append((path + (k,), kspan))
+                seen.add(k)
+                stack.append((v, path + (k,)))
+        elif node.kind == "array":
+            stack.extend((v, path + (i,)) for i, v in enumerate(node.items))
+    return sorted(out, key=lambda x: x[1].start)
+
+
+def _describe_terminals(names, parser: lark.Lark) -> str:
+    shown = []
+    for n in sorted(names):
+        try:
+            pat = parser.get_terminal(n).pattern
+            shown.append(repr(pat.value) if pat.type == "str" else n.lower().replace("_", " "))
+        except KeyError:
+            shown.append(n)
+    shown = sorted(set(shown))
+    if len(shown) == 1:
+        return shown[0]
+    return ", ".join(shown[:-1]) + " or " + shown[-1]
+
+
+def syntax_diagnostic(exc: lark.exceptions.LarkError, text: str, parser: lark.Lark | None = None) -> Diagnostic:
+    """A GSL001/GSL002/GSL005 diagnostic from a Lark parse error, with line:col and expectations."""
+    parser = parser or json_parser()
+    U = lark.exceptions
+    if isinstance(exc, U.UnexpectedEOF) or (isinstance(exc, U.UnexpectedToken) and exc.token.type == "$END"):
+        expected = _describe_terminals(exc.expected, parser)
+        end = len(text)
+        line = text.count("\n", 0, end) + 1
+        col = end - (text.rfind("\n", 0, end) + 1) + 1
+        d = make("GSL002", f"unexpected end of input; expected {expected}", (),
+                 help="the document is truncated: complete the open objects and arrays")
+        return d.with_span(Span(line, col, line, col, end, end))
+    if isinstance(exc, U.UnexpectedCharacters):
+        pos = exc.pos_in_stream
+        found = text[pos:pos + 12].split("\n")[0]
+        span = Span(exc.line, exc.column, exc.line, exc.column + 1, pos, pos + 1)
+        if found.lstrip("-").startswith(("NaN", "Infinity")):
+            return make("GSL005", f"non-finite number {found.split(',')[0].strip()!r}", (),
+                        help="GSL numbers are finite decimals").with_span(span)
+        allowed = _describe_terminals(exc.allowed or (), parser) if exc.allowed else "a JSON value"
+        return make("GSL001", f"unexpected character {found[:1]!r}; expected {allowed}", ()).with_span(span)
+    if isinstance(exc, U.UnexpectedToken):
+        tok = exc.token
+        expected = _describe_terminals(exc.expected, parser)
+        span = _span(tok)
+        hint = None
+        if tok.type in ("RBRACE", "RSQB") and "COMMA" not in exc.expected:
+            hint = "remove the trailing comma before it"
+        elif "COMMA" in exc.expected:
+            hint = "a comma is missing between two values"
+        return make("GSL001", f"unexpected {str(tok)!r}; expected {expected}", (), help=hint).with_span(span)
+    return make("GSL001", f"syntax error: {exc}", ())
