@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-EXAMPLE := examples/shirt_mean.gsl.json
+EXAMPLE := examples/rand_51JWFTSYE7.gsl.json
 DEMO_OUT := out/demo
 
 .PHONY: demo test bench clean

@@ -1,0 +1,60 @@
+"""Shared fixtures. Tests that need ../shared/data/garmentcode skip cleanly without it."""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SHARED = Path(os.environ.get("GSLC_SHARED", ROOT.parent / "shared")) / "data" / "garmentcode"
+EXAMPLES = ROOT / "examples"
+
+NO_SHARED = "needs ../shared/data/garmentcode (the shared GarmentCode data is not beside this checkout)"
+
+
+def _specs(pattern: str) -> list[Path]:
+    return sorted(SHARED.glob(pattern)) if SHARED.is_dir() else []
+
+
+def sampled_spec_paths() -> list[Path]:
+    return _specs("sampled/*/*_specification.json")
+
+
+def pattern_spec_paths() -> list[Path]:
+    return _specs("patterns/*_specification.json")
+
+
+@pytest.fixture(scope="session")
+def shared_dir() -> Path:
+    if not SHARED.is_dir():
+        pytest.skip(NO_SHARED)
+    return SHARED
+
+
+@pytest.fixture(scope="session")
+def sampled_specs(shared_dir) -> list[tuple[str, dict]]:
+    """(name, spec dict) of the 160 sampled GarmentCode specifications."""
+    return [(p.name.removesuffix("_specification.json"), json.loads(p.read_text())) for p in sampled_spec_paths()]
+
+
+@pytest.fixture(scope="session")
+def pattern_specs(shared_dir) -> list[tuple[str, dict]]:
+    """(name, spec dict) of the 4 GarmentCode repository example specifications."""
+    return [(p.name.removesuffix("_specification.json"), json.loads(p.read_text())) for p in pattern_spec_paths()]
+
+
+@pytest.fixture(scope="session")
+def all_specs(sampled_specs, pattern_specs) -> list[tuple[str, dict]]:
+    return sampled_specs + pattern_specs
+
+
+@pytest.fixture(scope="session")
+def body_obj(shared_dir) -> Path:
+    return shared_dir / "bodies" / "mean_all.obj"
+
+
+def example_paths() -> list[Path]:
+    """Canonical GSL examples bundled with the project (derived from the sampled specs)."""
+    return sorted(EXAMPLES.glob("*.gsl.json"))
