@@ -33,8 +33,7 @@ PARAM_COUNT = {"line": 0, "quadratic": 2, "cubic": 4, "circle": 3}
 # ------------------------------------------------------------------------------ printing
 
 def _num(x: float, decimals: int) -> str:
-    s = f"{x:.{decimals}f}"
-    return s[1:] if s.startswith("-") and float(s) == 0.0 else s
+    return f"{round(x, decimals) + 0.0:.{decimals}f}"  # + 0.0 turns -0.0 into 0.0
 
 
 def _c(x: float) -> str:
@@ -46,7 +45,8 @@ def _p(x: float) -> str:
 
 
 def _pts(a: np.ndarray) -> str:
-    return "[" + ", ".join(f"[{_c(x)}, {_c(y)}]" for x, y in a) + "]"
+    flat = (np.round(a, COORD_DECIMALS) + 0.0).ravel().tolist()
+    return "[" + ", ".join(["[%.2f, %.2f]"] * (len(flat) // 2)) % tuple(flat) + "]"
 
 
 def _str(s: str) -> str:
@@ -137,8 +137,9 @@ def compact_text(text: str) -> str:
 class _Reader:
     """Typed access to a JSON value with diagnostics that carry JSON paths."""
 
-    def __init__(self):
+    def __init__(self, may_have_bools: bool = True):
         self.diags: list[Diagnostic] = []
+        self.may_have_bools = may_have_bools  # False: the text has no true/false literal at all
 
     def err(self, code, msg, path, **kw):
         self.diags.append(make(code, msg, path, **kw))
@@ -213,6 +214,19 @@ class _Reader:
             return None
         return v
 
+    def _fast_points(self, arr: list, decimals) -> np.ndarray | None:
+        """Vectorized read of a clean (n, 2) number array; None sends it to the checked path."""
+        if self.may_have_bools or not all(type(p) is list and len(p) == 2 for p in arr):
+            return None
+        try:
+            a = np.array(arr, dtype=np.float64).reshape(-1, 2)
+        except (TypeError, ValueError):
+            return None
+        if not np.isfinite(a).all() or (np.abs(a) > MAX_ABS_COORD).any() or \
+                (decimals is not None and (np.round(a, decimals) != a).any()):
+            return None
+        return a
+
     def vector(self, v, path, what, length, decimals) -> list[float] | None:
         arr = self.array(v, path, what, length)
         if arr is None:
@@ -224,6 +238,9 @@ class _Reader:
         arr = self.array(v, path, what)
         if arr is None:
             return None
+        fast = self._fast_points(arr, decimals)
+        if fast is not None:
+            return fast
         out = []
         for i, p in enumerate(arr):
             xy = self.vector(p, path + (i,), f"{what}[{i}]", 2, decimals)
@@ -246,12 +263,12 @@ class ReadResult:
     diagnostics: list[Diagnostic]
 
 
-def read_document(doc: Any) -> ReadResult:
+def read_document(doc: Any, may_have_bools: bool = True) -> ReadResult:
     """Build the IR from a parsed GSL document, with every problem as a diagnostic.
 
     Returns a garment whenever the structure allows one (possibly with consistency errors,
     for the analysis and repair passes); None when it does not."""
-    r = _Reader()
+    r = _Reader(may_have_bools)
     root = r.obj(doc, (), "the document")
     if root is None:
         return ReadResult(None, r.diags)
@@ -428,7 +445,7 @@ def _read_edge(r: _Reader, v, path, what, p0, p1, meta: Meta):
             samples = None
     samples_cm = None if samples is None else samples / meta.scale
     edge = _edge_from_params(r, o, path, what, kind, label, p0, p1)
-    degenerate = bool(np.allclose(p0, p1))
+    degenerate = bool(p0[0] == p1[0] and p0[1] == p1[1])
     if edge is None:
         if samples_cm is None or degenerate:
             return None

@@ -79,7 +79,7 @@ def arc_circle(edge: Arc, p0, p1) -> tuple[np.ndarray, float, float, float]:
 
 def _is_flat(edge: Edge, p0, p1) -> bool:
     return isinstance(edge, Line) or (isinstance(edge, Arc) and edge.sagitta < 1e-9) or \
-        bool(np.allclose(p0, p1))
+        (abs(p1[0] - p0[0]) < 1e-12 and abs(p1[1] - p0[1]) < 1e-12)
 
 
 # --- evaluation -----------------------------------------------------------------------------

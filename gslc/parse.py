@@ -75,7 +75,7 @@ def _parse(source: str | bytes, filename: str | None) -> ParseResult:
         doc = json.loads(text, object_pairs_hook=_pairs_no_duplicates, parse_constant=_reject_constant)
     except (_DuplicateKey, ValueError, RecursionError) as e:
         return _slow_path(text, filename, e)
-    result = read_document(doc)
+    result = read_document(doc, may_have_bools="true" in text or "false" in text)
     diags = result.diagnostics
     if diags:
         diags = attach_spans(text, diags)

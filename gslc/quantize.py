@@ -33,7 +33,7 @@ def _q_rel(rel, p0, p1, q0, q1) -> tuple[float, float]:
 
 def quantize_edge(edge, p0, p1, q0, q1):
     """Edge over (p0, p1) re-expressed over the quantized ends (q0, q1), parameters rounded."""
-    if isinstance(edge, Line) or np.allclose(q0, q1):
+    if isinstance(edge, Line) or (q0[0] == q1[0] and q0[1] == q1[1]):
         return edge
     if isinstance(edge, Quadratic):
         return replace(edge, control=_q_rel(edge.control, p0, p1, q0, q1))

@@ -69,8 +69,11 @@ def _chain(edges_v, n, where, diags):
         by_vertex.setdefault(b, []).append(k)
     if len(ends) != n or any(len(v) != 2 for v in by_vertex.values()) or len(by_vertex) != n:
         return None
+    # start at vertex 0 towards its lower-numbered neighbour: keeps the vertex order when the
+    # vertices are listed along the loop and only the edge list is shuffled or reversed
     order, verts, used = [], [], set()
-    cur_v, k = ends[0][0], 0
+    cur_v = 0 if 0 in by_vertex else min(by_vertex)
+    k = min(by_vertex[cur_v], key=lambda j: ends[j][1] if ends[j][0] == cur_v else ends[j][0])
     while len(order) < n:
         a, b = ends[k]
         rev = a != cur_v

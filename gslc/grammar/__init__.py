@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import lark
-from lark import Transformer, v_args
+from lark import Transformer
 
 from ..diagnostics import Diagnostic, Span, make
 
@@ -34,43 +34,43 @@ class JNode:
         self.kind, self.value, self.items, self.span = kind, value, items, span
 
 
-def _span(meta_or_tok) -> Span:
-    m = meta_or_tok
-    return Span(m.line, m.column, m.end_line, m.end_column,
-                getattr(m, "start_pos", None), getattr(m, "end_pos", None))
+def _span(tok, last=None) -> Span:
+    last = last or tok
+    return Span(tok.line, tok.column, last.end_line, last.end_column, tok.start_pos, last.end_pos)
 
 
-@v_args(meta=True)
 class _ToJNode(Transformer):
-    def string(self, meta, c):
+    """Runs inside the LALR parser (no tree is built): JSON values with their spans."""
+
+    def string(self, c):
         return JNode("string", json.loads(c[0]), None, _span(c[0]))
 
-    def number(self, meta, c):
+    def number(self, c):
         return JNode("number", json.loads(c[0]), None, _span(c[0]))
 
-    def true(self, meta, c):
-        return JNode("bool", True, None, _span(meta))
+    def true(self, c):
+        return JNode("bool", True, None, _span(c[0]))
 
-    def false(self, meta, c):
-        return JNode("bool", False, None, _span(meta))
+    def false(self, c):
+        return JNode("bool", False, None, _span(c[0]))
 
-    def null(self, meta, c):
-        return JNode("null", None, None, _span(meta))
+    def null(self, c):
+        return JNode("null", None, None, _span(c[0]))
 
-    def array(self, meta, c):
-        return JNode("array", None, [x for x in c if x is not None], _span(meta))
+    def array(self, c):
+        return JNode("array", None, [x for x in c[1:-1] if x is not None], _span(c[0], c[-1]))
 
-    def pair(self, meta, c):
+    def pair(self, c):
         return (json.loads(c[0]), c[1], _span(c[0]))
 
-    def object(self, meta, c):
-        return JNode("object", None, [x for x in c if x is not None], _span(meta))
+    def object(self, c):
+        return JNode("object", None, [x for x in c[1:-1] if x is not None], _span(c[0], c[-1]))
 
 
 @functools.lru_cache(maxsize=None)
 def json_parser() -> lark.Lark:
-    return lark.Lark(grammar_text("json"), parser="lalr", lexer="basic", propagate_positions=True,
-                     maybe_placeholders=True, transformer=_ToJNode())
+    return lark.Lark(grammar_text("json"), parser="lalr", lexer="basic", maybe_placeholders=True,
+                     transformer=_ToJNode())
 
 
 def span_tree(text: str) -> JNode:
