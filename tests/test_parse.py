@@ -204,3 +204,20 @@ def test_other_spellings_parse_to_the_same_garment(example_text):
                 "meta": doc["meta"]}
     r = parse(json.dumps(shuffled))
     assert r.garment == ref and not any(d.severity is Severity.ERROR for d in r.diagnostics)
+
+
+def test_canonical_grammar_parses_every_encoded_shared_garment(all_specs):
+    from gslc.codec.garmentcode import encode
+
+    for name, spec in all_specs:
+        canonical_parser().parse(print_gsl(encode(spec)[0]))
+
+
+def test_canonical_grammar_has_no_lalr_conflicts(caplog):
+    import logging
+
+    import lark
+
+    with caplog.at_level(logging.DEBUG, logger="lark"):
+        lark.Lark(canonical_parser().source_grammar, parser="lalr", lexer="contextual", debug=True)
+    assert not [r for r in caplog.records if "conflict" in r.getMessage().lower()]

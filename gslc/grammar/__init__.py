@@ -26,12 +26,18 @@ def canonical_parser() -> lark.Lark:
 
 
 class JNode:
-    """A JSON value with its source span; objects keep their (key, node) pairs in order."""
+    """A JSON value's place in the source: its kind, children (objects: (key, node, key token)
+    triples in order; arrays: nodes) and first/last tokens. Scalars keep no value: spans only
+    need positions, and skipping the conversion keeps the span parse fast."""
 
-    __slots__ = ("kind", "value", "items", "span")
+    __slots__ = ("kind", "items", "first", "last")
 
-    def __init__(self, kind, value, items, span):
-        self.kind, self.value, self.items, self.span = kind, value, items, span
+    def __init__(self, kind, items, first, last):
+        self.kind, self.items, self.first, self.last = kind, items, first, last
+
+    @property
+    def span(self) -> Span:
+        return _span(self.first, self.last)
 
 
 def _span(tok, last=None) -> Span:
@@ -39,32 +45,26 @@ def _span(tok, last=None) -> Span:
     return Span(tok.line, tok.column, last.end_line, last.end_column, tok.start_pos, last.end_pos)
 
 
+def _key(tok) -> str:
+    return json.loads(tok) if "\\" in tok else tok[1:-1]
+
+
 class _ToJNode(Transformer):
-    """Runs inside the LALR parser (no tree is built): JSON values with their spans."""
+    """Runs inside the LALR parser (no tree is built)."""
 
-    def string(self, c):
-        return JNode("string", json.loads(c[0]), None, _span(c[0]))
+    def _scalar(self, c):
+        return JNode("scalar", None, c[0], c[0])
 
-    def number(self, c):
-        return JNode("number", json.loads(c[0]), None, _span(c[0]))
-
-    def true(self, c):
-        return JNode("bool", True, None, _span(c[0]))
-
-    def false(self, c):
-        return JNode("bool", False, None, _span(c[0]))
-
-    def null(self, c):
-        return JNode("null", None, None, _span(c[0]))
+    string = number = point = true = false = null = _scalar
 
     def array(self, c):
-        return JNode("array", None, [x for x in c[1:-1] if x is not None], _span(c[0], c[-1]))
+        return JNode("array", [x for x in c[1:-1] if x is not None], c[0], c[-1])
 
     def pair(self, c):
-        return (json.loads(c[0]), c[1], _span(c[0]))
+        return (_key(c[0]), c[1], c[0])
 
     def object(self, c):
-        return JNode("object", None, [x for x in c[1:-1] if x is not None], _span(c[0], c[-1]))
+        return JNode("object", [x for x in c[1:-1] if x is not None], c[0], c[-1])
 
 
 @functools.lru_cache(maxsize=None)
@@ -103,9 +103,9 @@ def duplicate_keys(root: JNode) -> list[tuple[tuple, Span]]:
         node, path = stack.pop()
         if node.kind == "object":
             seen = set()
-            for k, v, kspan in node.items:
+            for k, v, ktok in node.items:
                 if k in seen:
-                    out.append((path + (k,), kspan))
+                    out.append((path + (k,), _span(ktok)))
                 seen.add(k)
                 stack.append((v, path + (k,)))
         elif node.kind == "array":

@@ -1,0 +1,45 @@
+"""Benchmark inputs: the shared GarmentCode specs and their canonical GSL texts."""
+from __future__ import annotations
+
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+SHARED = Path(__file__).resolve().parent.parent.parent / "shared" / "data" / "garmentcode"
+
+
+def spec_paths() -> list[Path]:
+    paths = sorted(SHARED.glob("sampled/*/*_specification.json")) + sorted(SHARED.glob("patterns/*_specification.json"))
+    if not paths:
+        sys.exit(f"no specs under {SHARED}: the benchmarks read ../shared/data/garmentcode")
+    return paths
+
+
+def specs() -> list[tuple[str, dict]]:
+    return [(p.name.removesuffix("_specification.json"), json.loads(p.read_text())) for p in spec_paths()]
+
+
+def gsl_texts() -> list[tuple[str, str]]:
+    from gslc.codec.garmentcode import encode
+    from gslc.document import print_gsl
+
+    return [(name, print_gsl(encode(spec)[0])) for name, spec in specs()]
+
+
+def machine() -> str:
+    import os
+
+    return f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def rate(fn, items, repeat: int = 3) -> float:
+    """Best-of-`repeat` items per second of fn over all items."""
+    best = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        for x in items:
+            fn(x)
+        best = min(best, time.perf_counter() - t)
+    return len(items) / best
