@@ -1,0 +1,56 @@
+"""`make demo`: the main job on a bundled example, end to end, printing where outputs went.
+
+    python -m gslc.demo examples/rand_51JWFTSYE7.gsl.json out/demo
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from .codec.garmentcode import garment_to_spec
+from .diagnostics import has_errors
+from .fileio import atomic_write_text
+from .lint import lint_file
+
+
+def main(argv: list[str]) -> int:
+    if len(argv) != 2:
+        print("usage: python -m gslc.demo EXAMPLE.gsl.json OUTDIR", file=sys.stderr)
+        return 2
+    src, out = Path(argv[0]), Path(argv[1])
+    name = src.name.removesuffix(".gsl.json")
+    outputs: list[tuple[str, Path]] = []
+
+    t = time.perf_counter()
+    res = lint_file(src)
+    print(f"lint   {src}: {len(res.diagnostics)} diagnostic(s) ({(time.perf_counter() - t) * 1e3:.0f} ms)")
+    if res.garment is None or has_errors(res.diagnostics):
+        for d in res.diagnostics:
+            print(f"  {d.code}: {d.message}")
+        return 1
+    g = res.garment
+    print(f"       {len(g.panels)} panels, {len(g.stitches)} stitches, "
+          f"{sum(e.kind != 'line' for p in g.panels for e in p.edges)} curved edges")
+
+    spec_path = out / f"{name}_specification.json"
+    atomic_write_text(spec_path, json.dumps(garment_to_spec(g), indent=1) + "\n")
+    outputs.append(("GarmentCode specification (decode)", spec_path))
+
+    for stage in _stages():
+        outputs.extend(stage(g, out, name))
+
+    print("\noutputs:")
+    for what, p in outputs:
+        print(f"  {what:40} {p}")
+    return 0
+
+
+def _stages():
+    """Later pipeline stages, in order (each returns [(description, path)])."""
+    return []
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
