@@ -7,7 +7,7 @@ attached later by `gslc.parse` (only when there is something to report).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -137,9 +137,15 @@ def compact_text(text: str) -> str:
 class _Reader:
     """Typed access to a JSON value with diagnostics that carry JSON paths."""
 
-    def __init__(self, may_have_bools: bool = True):
+    def __init__(self, may_have_bools: bool = True, recover: bool = False):
         self.diags: list[Diagnostic] = []
         self.may_have_bools = may_have_bools  # False: the text has no true/false literal at all
+        self.recover = recover  # build what can be built; say what was left out in `recovered`
+        self.recovered: list[Diagnostic] = []
+
+    def left_out(self, code, msg, path, fix):
+        """Recover mode: record an item dropped (GSL602/603) or defaulted (GSL608)."""
+        self.recovered.append(make(code, msg, path, fix=fix))
 
     def err(self, code, msg, path, **kw):
         self.diags.append(make(code, msg, path, **kw))
@@ -261,14 +267,19 @@ def _jtype(v) -> str:
 class ReadResult:
     garment: Garment | None
     diagnostics: list[Diagnostic]
+    # recover mode only: what was dropped or defaulted to build `garment` despite errors
+    recovered: list[Diagnostic] = field(default_factory=list)
 
 
-def read_document(doc: Any, may_have_bools: bool = True) -> ReadResult:
+def read_document(doc: Any, may_have_bools: bool = True, recover: bool = False) -> ReadResult:
     """Build the IR from a parsed GSL document, with every problem as a diagnostic.
 
     Returns a garment whenever the structure allows one (possibly with consistency errors,
-    for the analysis and repair passes); None when it does not."""
-    r = _Reader(may_have_bools)
+    for the analysis and repair passes); None when it does not. With `recover` (what
+    `gslc repair` reads with), unreadable panels and stitches are left out and missing or
+    invalid meta fields, rotations and curves take defaults, each listed in `recovered`; the
+    diagnostics are the same as without it."""
+    r = _Reader(may_have_bools, recover)
     root = r.obj(doc, (), "the document")
     if root is None:
         return ReadResult(None, r.diags)
@@ -284,27 +295,33 @@ def read_document(doc: Any, may_have_bools: bool = True) -> ReadResult:
     if counts is not None and isinstance(stitches_v, list) and counts[1] is not None and counts[1] != len(stitches_v):
         r.err("GSL201", f"meta.stitch_count is {counts[1]} but there are {len(stitches_v)} stitches",
               ("meta", "stitch_count"), help=f"set stitch_count to {len(stitches_v)}")
+    if recover and panels and stitches is None:
+        r.left_out("GSL608", "the stitches could not be read", ("stitches",), "read as no stitches")
+        stitches = []
     if meta is None or panels is None or stitches is None:
-        return ReadResult(None, r.diags)
+        return ReadResult(None, r.diags, r.recovered)
     g = Garment(tuple(panels), tuple(stitches), meta)
     if g.canonical().stitches != g.stitches:
         r.err("GSL303", "stitches are not in canonical order", ("stitches",),
               help="each stitch lists its lower (panel id, edge index) end first, stitches sorted by ends; "
                    "`gslc fmt` reorders them")
-    return ReadResult(g, r.diags)
+    return ReadResult(g, r.diags, r.recovered)
 
 
 def _read_meta(r: _Reader, v):
     o = r.obj(v, ("meta",), "meta") if v is not None else None
     if o is None:
-        return None, None
+        return (_recovered_meta(r, None, None, None, None) if r.recover else None), None
     p = ("meta",)
     r.unknown(o, META_KEYS, p, "meta")
     version = r.field(o, "version", p, "meta")
+    unsupported = False
     if version is not None and r.string(version, p + ("version",), "meta.version") is not None \
             and version not in SUPPORTED_VERSIONS:
         r.err("GSL107", f"GSL version {version!r} is not supported (this gslc reads {', '.join(SUPPORTED_VERSIONS)})",
               p + ("version",))
+        version, unsupported = None, True
+    elif version is not None and not isinstance(version, str):
         version = None
     scale = _positive(r, r.field(o, "scale", p, "meta"), p + ("scale",), "meta.scale")
     w_ref = _positive(r, r.field(o, "w_ref", p, "meta"), p + ("w_ref",), "meta.w_ref")
@@ -315,8 +332,20 @@ def _read_meta(r: _Reader, v):
     sc = r.field(o, "stitch_count", p, "meta")
     sc = r.integer(sc, p + ("stitch_count",), "meta.stitch_count", lo=0) if sc is not None else None
     if None in (version, scale, w_ref, ns):
-        return None, (pc, sc)
+        # a document of another version is not guessed at, even for repair
+        recovered = r.recover and not unsupported
+        return (_recovered_meta(r, version, scale, w_ref, ns) if recovered else None), (pc, sc)
     return Meta(scale=scale, samples=ns, w_ref=w_ref, version=version), (pc, sc)
+
+
+def _recovered_meta(r: _Reader, version, scale, w_ref, samples) -> Meta:
+    """Recover mode: each missing or invalid meta field takes its default value."""
+    values = dict(version=version, scale=scale, w_ref=w_ref, samples=samples)
+    for key, value in values.items():
+        if value is None:
+            values[key] = getattr(Meta(), key)
+            r.left_out("GSL608", f"meta.{key} is missing or invalid", ("meta", key), f"assumed {key} = {values[key]}")
+    return Meta(**values)
 
 
 def _positive(r, v, path, what):
@@ -340,9 +369,13 @@ def _read_panels(r: _Reader, v, meta: Meta | None):
         o = r.obj(pv, path, f"panels[{i}]")
         if o is None:
             ok = False
+            if r.recover:
+                r.left_out("GSL602", f"panels[{i}] is not an object", path, "panel left out")
             continue
         pid = r.field(o, "id", path, f"panels[{i}]")
         pid = r.integer(pid, path + ("id",), "panel id", lo=1) if pid is not None else None
+        if pid is None and r.recover and i + 1 not in id_map:
+            pid = i + 1  # stitches of a canonical document use position + 1
         if pid is not None and pid != i + 1:
             r.err("GSL202", f"panel at position {i + 1} has id {pid}", path + ("id",),
                   help="panel ids are 1..P in order; `gslc fmt` renumbers them")
@@ -352,10 +385,16 @@ def _read_panels(r: _Reader, v, meta: Meta | None):
         panel = _read_panel(r, o, path, meta)
         if panel is None:
             ok = False
+            if r.recover:
+                r.left_out("GSL602", f"panel at position {i + 1} cannot be read", path,
+                           "panel left out, with the stitches that name it")
             continue
         if panel.name in names:
             r.err("GSL211", f"panel name {panel.name!r} is used twice", path + ("name",))
             ok = False
+            if r.recover:
+                r.left_out("GSL602", f"panel at position {i + 1} repeats the name {panel.name!r}", path,
+                           "second panel of that name left out")
             continue
         names.add(panel.name)
         if pid is not None:
@@ -366,7 +405,7 @@ def _read_panels(r: _Reader, v, meta: Meta | None):
         first = next(i for i, (a, b) in enumerate(zip(panels, sorted_names)) if a.name != b)
         r.err("GSL210", f"panel {panels[first].name!r} is out of name order", ("panels", first, "name"),
               help="canonical GSL sorts panels by name; `gslc fmt` reorders them")
-    return (panels if ok else None), id_map
+    return (panels if ok or r.recover else None), id_map
 
 
 def _read_panel(r: _Reader, o: dict, path, meta: Meta | None) -> Panel | None:
@@ -391,8 +430,13 @@ def _read_panel(r: _Reader, o: dict, path, meta: Meta | None) -> Panel | None:
     verts = r.points(verts, path + ("vertices",), f"{what} vertices", COORD_DECIMALS) if verts is not None else None
     edges_v = r.field(o, "edges", path, what)
     edges_v = r.array(edges_v, path + ("edges",), f"{what} edges") if edges_v is not None else None
-    if None in (name, t, rot) or verts is None or edges_v is None or meta is None:
+    if None in (name, t) or verts is None or edges_v is None or meta is None:
         return None
+    if rot is None:
+        if not r.recover:
+            return None
+        rot = [0.0, 0.0, 0.0]
+        r.left_out("GSL608", f"{what} has no usable rotation", path + ("rotation",), "assumed rotation [0, 0, 0]")
     if len(edges_v) != len(verts):
         r.err("GSL203", f"{what} has {len(verts)} vertices but {len(edges_v)} edges", path + ("edges",),
               help="edge i runs from vertex i to vertex i+1 (mod n): give one edge per vertex")
@@ -405,7 +449,11 @@ def _read_panel(r: _Reader, o: dict, path, meta: Meta | None) -> Panel | None:
     for i, ev in enumerate(edges_v):
         e = _read_edge(r, ev, path + ("edges", i), f"{what} edge {i}", vcm[i], vcm[(i + 1) % len(vcm)], meta)
         if e is None:
-            return None
+            if not r.recover:
+                return None
+            label = ev.get("label") if isinstance(ev, dict) else None
+            e = Line(label if isinstance(label, str) else None)
+            r.left_out("GSL608", f"{what} edge {i} cannot be read", path + ("edges", i), "read as a straight line")
         edges.append(e)
     k = meta.w_ref / meta.scale
     placement = Placement((t[0] * k, t[1] * k, t[2]), tuple(rot))
@@ -502,7 +550,10 @@ def _read_stitches(r: _Reader, v, id_map: dict):
         what = f"stitch {i + 1}"
         o = r.obj(sv, path, what)
         if o is None:
-            return None
+            if not r.recover:
+                return None
+            r.left_out("GSL603", f"{what} is not an object", path, "stitch left out")
+            continue
         r.unknown(o, STITCH_KEYS, path, what)
         sid = r.field(o, "stitch_id", path, what)
         sid = r.integer(sid, path + ("stitch_id",), "stitch id", lo=1) if sid is not None else None
@@ -531,11 +582,18 @@ def _read_stitches(r: _Reader, v, id_map: dict):
                 ends.append(EdgeRef(panel.name, eid))
         rw = o.get("right_wrong", 0)
         rw = r.flag(rw, path + ("right_wrong",), f"{what} right_wrong")
+        if rw is None and r.recover and None not in ends:
+            rw = False
+            r.left_out("GSL608", f"{what} has an invalid right_wrong", path + ("right_wrong",), "assumed right_wrong = 0")
         if None in ends or rw is None:
+            if r.recover:
+                r.left_out("GSL603", f"{what} has an end that names no readable panel edge", path, "stitch left out")
             continue
         a, b = ends
         if a == b:
             r.err("GSL213", f"{what} joins edge {a.edge} of panel {a.panel!r} to itself", path)
+            if r.recover:
+                r.left_out("GSL603", f"{what} joins an edge to itself", path, "stitch left out")
             continue
         for ref, end in ((a, "from"), (b, "to")):
             if ref in used:
