@@ -19,6 +19,7 @@ COMMANDS = {
     "encode": "codec",
     "decode": "codec",
     "roundtrip": "codec",
+    "eval": "eval",
 }
 
 EXIT_OK, EXIT_DIAGNOSTICS, EXIT_USAGE = 0, 1, 2
