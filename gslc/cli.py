@@ -20,6 +20,7 @@ COMMANDS = {
     "decode": "codec",
     "roundtrip": "codec",
     "eval": "eval",
+    "edit": "edit",
 }
 
 EXIT_OK, EXIT_DIAGNOSTICS, EXIT_USAGE = 0, 1, 2
