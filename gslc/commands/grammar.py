@@ -1,0 +1,49 @@
+"""`gslc grammar`: the canonical grammar in the forms constrained-decoding engines take."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..fileio import atomic_write_text
+from ..grammar.export import FORMATS, WHITESPACE, GrammarExportError, export
+
+HELP = {"grammar": "print the GSL grammar for constrained decoding (Lark, GBNF, regex, JSON Schema)"}
+
+
+def _count(s: str) -> int:
+    if not s.isdigit():
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, found {s!r}")
+    return int(s)
+
+
+def add_arguments(name, p):
+    p.add_argument("--format", choices=FORMATS, default="lark",
+                   help="lark: llguidance / outlines / xgrammar (Grammar.from_lark); gbnf: llama.cpp / "
+                        "xgrammar EBNF; regex: one regular expression; json-schema: for schema-only "
+                        "engines (default: lark)")
+    p.add_argument("--samples", type=_count, metavar="N",
+                   help="fix N_s: meta.samples is N and every samples array has exactly N points")
+    p.add_argument("--max-panels", type=_count, metavar="P", help="at most P panels (and panel_count <= P)")
+    p.add_argument("--max-stitches", type=_count, metavar="S", help="at most S stitches (and stitch_count <= S)")
+    p.add_argument("--whitespace", choices=WHITESPACE, default="json",
+                   help="json: whitespace between tokens, as in the pretty layout (default); none: the "
+                        "compact layout (ignored for json-schema)")
+    p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
+
+
+def run(name, args) -> int:
+    try:
+        text = export(args.format, samples=args.samples, max_panels=args.max_panels,
+                      max_stitches=args.max_stitches, whitespace=args.whitespace)
+    except GrammarExportError as e:
+        print(f"gslc grammar: {e}", file=sys.stderr)
+        return 2
+    if args.output:
+        try:
+            atomic_write_text(args.output, text)
+        except OSError as e:
+            print(f"gslc grammar: cannot write {args.output}: {e.strerror or e}", file=sys.stderr)
+            return 2
+    else:
+        sys.stdout.write(text)
+    return 0
