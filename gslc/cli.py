@@ -19,6 +19,7 @@ COMMANDS = {
     "encode": "codec",
     "decode": "codec",
     "roundtrip": "codec",
+    "grammar": "grammar",
     "eval": "eval",
     "edit": "edit",
 }

@@ -209,7 +209,15 @@ class StreamValidator:
                 self._drain(self._state, self._sem)
                 self._state.feed_token(Token("$END", "", len(text)), True)
             except _NoToken as e:
-                self._char_error(self._buf, e.pos, self._base, self._lexers[self._state.position])
+                lexer = self._lexers[self._state.position]
+                if lexer.viable(self._buf[e.pos:]):  # a token cut by the end of the input
+                    expected = {n for n in self._ip.accepts() if _prefix_of_terminal(n, self._buf[e.pos:])}
+                    d = make("GSL002", f"unexpected end of input inside "
+                             f"{_describe_terminals(expected, self._lk)}", (),
+                             help="the document is truncated: complete the open objects and arrays")
+                    self._set_error(d, self._base + e.pos, len(text), len(text), expected)
+                else:
+                    self._char_error(self._buf, e.pos, self._base, lexer)
             except lark.exceptions.UnexpectedToken as e:
                 if e.token.type != "$END":
                     self._token_error(e.token, e.expected)
@@ -573,42 +581,79 @@ def validate_chunks(chunks, filename: str | None = None) -> StreamValidator:
     return v
 
 
-def lint_stream(source: BinaryIO, on_diagnostic: Callable[[Diagnostic], None], filename: str | None = None,
-                passes: list[str] | None = None, chunk_size: int = 4096):
-    """`gslc lint --stream`: read a byte stream as it arrives (read1), report each diagnostic the
-    moment it is decidable, and stop at the first syntax error. At the end of a syntactically
-    complete stream, the full lint (reader and analysis passes) reports what is left.
-    Returns the LintResult of the full lint, or None when the stream stopped at a syntax error."""
+def lint_stream(source: BinaryIO, on_diagnostic: Callable[[Diagnostic, str], None],
+                filename: str | None = None, passes: list[str] | None = None, chunk_size: int = 4096):
+    """Lint a byte stream as it arrives: each diagnostic goes to on_diagnostic(d, text so far) the
+    moment it is decidable; reading stops at the first syntax error. At the end of a complete
+    document, the full lint (reader and analysis passes) adds what the stream could not decide.
+    Returns the full LintResult, or None when the stream stopped at an error of syntax or UTF-8."""
     from .lint import lint_parsed
 
     v = StreamValidator(filename)
-    decode = codecs.getincrementaldecoder("utf-8")()
+    decoder = codecs.getincrementaldecoder("utf-8")()
     read = getattr(source, "read1", source.read)
     shown, first = set(), True
     while True:
         data = read(chunk_size)
         try:
-            text = decode.decode(data, final=not data)
+            text = decoder.decode(data, final=not data)
         except UnicodeDecodeError as e:
-            at = v.offset
-            d = make("GSL003", f"invalid UTF-8 byte 0x{e.object[e.start]:02x} after character {at}", ())
-            on_diagnostic(replace(d, file=filename))
+            d = make("GSL003", f"invalid UTF-8 byte 0x{e.object[e.start]:02x} after character {v.offset}", ())
+            on_diagnostic(replace(d, file=filename), v.text)
             return None
-        if first:
+        if first and text:
             text, first = text.removeprefix("\ufeff"), False
         for d in v.feed(text):
             shown.add((d.code, d.path))
-            on_diagnostic(d)
-        if v.error is not None or not data:
+            on_diagnostic(d, v.text)
+        if v.error is not None:
+            return None
+        if not data:
             break
-    if v.error is not None:
-        return None
     result = v.finish()
     if v.error is not None:
-        on_diagnostic(v.error)
+        on_diagnostic(v.error, v.text)
         return None
     lint = lint_parsed(result, passes)
     for d in lint.diagnostics:
         if (d.code, d.path) not in shown:
-            on_diagnostic(d)
+            on_diagnostic(d, result.text)
     return lint
+
+
+def lint_command(files: list[str], fmt: str, passes: list[str] | None, quiet: bool) -> int:
+    """`gslc lint --stream FILE...`: text diagnostics are printed as they arise; json and sarif
+    are printed at the end. Exit code as `gslc lint`."""
+    import sys
+
+    from .commands._common import emit
+
+    diags, io_error = [], False
+
+    def show(d: Diagnostic, text: str) -> None:
+        if quiet and d.severity is not Severity.ERROR:
+            return
+        diags.append(d)
+        if fmt == "text":
+            emit([d], "text", {d.file: text})
+            sys.stdout.flush()
+
+    for f in files:
+        if f == "-":
+            lint_stream(sys.stdin.buffer, show, "<stdin>", passes)
+            continue
+        try:
+            with open(f, "rb") as fh:
+                lint_stream(fh, show, f, passes)
+        except OSError as e:
+            show(replace(make("GSL006", f"cannot read {f}: {e.strerror or e}", ()), file=f), "")
+            io_error = True
+    if fmt != "text":
+        emit(diags, fmt)
+    else:
+        n_err = sum(d.severity is Severity.ERROR for d in diags)
+        n_warn = sum(d.severity is Severity.WARNING for d in diags)
+        print(f"{len(files)} file(s): {n_err} error(s), {n_warn} warning(s)", file=sys.stderr)
+    if io_error:
+        return 2
+    return 1 if any(d.severity is Severity.ERROR for d in diags) else 0

@@ -15,6 +15,9 @@ def add_arguments(name, p):
     p.add_argument("--format", choices=FORMATS, default="text", help="output format (default: text)")
     p.add_argument("--passes", help="comma-separated analysis passes to run (default: all)")
     p.add_argument("--quiet", "-q", action="store_true", help="report errors only")
+    p.add_argument("--stream", action="store_true",
+                   help="read the input as it arrives and report each problem as soon as it is decidable "
+                        "(stops at the first syntax error)")
 
 
 def run(name, args) -> int:
@@ -26,6 +29,9 @@ def run(name, args) -> int:
         except KeyError as e:
             print(f"gslc lint: unknown pass {e}", file=sys.stderr)
             return 2
+    if args.stream:
+        from ..stream import lint_command
+        return lint_command(args.files, args.format, passes, args.quiet)
     all_diags, sources, io_error = [], {}, False
     for f in args.files:
         res = lint_text(sys.stdin.buffer.read(), "<stdin>", passes) if f == "-" else lint_file(f, passes)
