@@ -22,6 +22,7 @@ COMMANDS = {
     "grammar": "grammar",
     "eval": "eval",
     "edit": "edit",
+    "conformance": "conformance",
 }
 
 EXIT_OK, EXIT_DIAGNOSTICS, EXIT_USAGE = 0, 1, 2

@@ -58,3 +58,13 @@ def body_obj(shared_dir) -> Path:
 def example_paths() -> list[Path]:
     """Canonical GSL examples bundled with the project (derived from the sampled specs)."""
     return sorted(EXAMPLES.glob("*.gsl.json"))
+
+
+# Hypothesis profiles: "ci" (default; deterministic, sized for the CI time budget) and "fuzz"
+# (HYPOTHESIS_PROFILE=fuzz: hundreds of thousands of examples, run outside CI).
+from hypothesis import HealthCheck, settings  # noqa: E402
+
+_relaxed = [HealthCheck.too_slow, HealthCheck.filter_too_much, HealthCheck.data_too_large]
+settings.register_profile("ci", max_examples=40, deadline=None, derandomize=True, suppress_health_check=_relaxed)
+settings.register_profile("fuzz", max_examples=200_000, deadline=None, suppress_health_check=_relaxed)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
