@@ -23,6 +23,7 @@ COMMANDS = {
     "eval": "eval",
     "edit": "edit",
     "conformance": "conformance",
+    "lower": "lower",
 }
 
 EXIT_OK, EXIT_DIAGNOSTICS, EXIT_USAGE = 0, 1, 2

@@ -140,6 +140,9 @@ _CODES = [
     Code("GSL703", W, "invalid stitch reference dropped", "A GarmentCode stitch names a missing panel or edge and was dropped."),
     Code("GSL704", W, "legacy curvature form", "A legacy `curvature: [u, v]` or absolute coordinates were converted."),
     Code("GSL705", E, "cannot encode panel", "A panel lacks usable vertices or edges."),
+    # --- GSL8xx: lowering to a mesh ---------------------------------------------------
+    Code("GSL801", E, "panel cannot be meshed", "The panel's outline, discretized at the lowering resolution, is not a simple polygon (or the triangulator failed on it); the message says why. A finer resolution or a repair of the outline helps."),
+    Code("GSL802", E, "seam collapses an edge", "Sewing the stitches (transitively, through shared corners) would join both ends of a stitched edge into one vertex."),
 ]
 
 CODES: dict[str, Code] = {c.code: c for c in _CODES}

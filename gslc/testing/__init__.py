@@ -170,11 +170,8 @@ def structural(text: str, rng: random.Random) -> str:
         parent[key] = rng.choice([10 ** 9, -10 ** 9, 999, -1, 0])
     elif op == 3:
         parent[key] = rng.choice([float("nan"), float("inf"), 1e308, -1e308, 1e-320])
-    elif op == 4:
-        nested = []
-        for _ in range(rng.randint(10, 3000)):
-            nested = [nested]
-        parent[key] = nested
+    elif op == 4:  # spliced in as text below: json.dumps itself cannot nest this deep
+        parent[key] = "__DEEP__"
     elif op == 5:
         parent[key] = "é漢字\u2028\U0001F600" * rng.randint(1, 5000)
     elif op == 6 and isinstance(parent, list):
@@ -184,7 +181,9 @@ def structural(text: str, rng: random.Random) -> str:
     else:
         if isinstance(parent, list) and len(parent) > 1:
             rng.shuffle(parent)
-    return json.dumps(doc, indent=rng.choice([None, 0, 2]), allow_nan=True, ensure_ascii=rng.random() < 0.5)
+    out = json.dumps(doc, indent=rng.choice([None, 0, 2]), allow_nan=True, ensure_ascii=rng.random() < 0.5)
+    depth = rng.randint(10, 5000)
+    return out.replace('"__DEEP__"', "[" * depth + "]" * depth, 1)
 
 
 MUTATIONS = (truncate, delete_span, duplicate_span, change_digit, flip_byte, structural)
