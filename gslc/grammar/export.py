@@ -419,7 +419,7 @@ def _list_body(item, lo: int, hi) -> object:
         return Seq((Lit("["), Lit("]")))
     more = Rep(_seq((Lit(","), item)), max(lo - 1, 0), None if hi is None else hi - 1)
     elems = _seq((item, more)) if (more.lo, more.hi) != (0, 0) else item
-    return Seq((Lit("["), Rep(elems, 0, 1) if lo == 0 else elems, Lit("]")))
+    return _seq((Lit("["), Rep(elems, 0, 1) if lo == 0 else elems, Lit("]")))
 
 
 def _matches(g: Grammar, name: str, text: str) -> bool:
