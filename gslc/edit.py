@@ -40,9 +40,9 @@ def select_panels(g: Garment, selector: str | None) -> list[str]:
             hits = [p.name for p in g.panels if p.label == term[6:]]
         else:
             hits = [p.name for p in g.panels if fnmatch.fnmatchcase(p.name, term)]
-        if not hits:
-            raise EditError(f"selector {term!r} matches no panel")
         chosen += [h for h in hits if h not in chosen]
+    if not chosen:
+        raise EditError(f"selector {selector!r} matches no panel")
     return chosen
 
 

@@ -93,10 +93,12 @@ def test_curve_scales_the_offset_from_the_chord(sleeved):
 
 def test_remove_sleeves_reports_free_edges(sleeved):
     g = sleeved[0]
-    g2, log = remove(g, "*sleeve*")
+    g2, log = remove(g, "*sleeve*,*cuff*")  # cuffs hang from the sleeves: they go too
+    assert not any("pieces" in line for line in log)
     assert all("sleeve" not in p.name for p in g2.panels)
     assert all("sleeve" not in s.a.panel and "sleeve" not in s.b.panel for s in g2.stitches)
-    n_cut = sum(("sleeve" in s.a.panel) != ("sleeve" in s.b.panel) for s in g.stitches)
+    gone = {p.name for p in g.panels} - {p.name for p in g2.panels}
+    n_cut = sum((s.a.panel in gone) != (s.b.panel in gone) for s in g.stitches)
     assert sum("is now free" in line for line in log) == n_cut > 0
     assert lints_clean(g2)
 

@@ -1,0 +1,76 @@
+"""The PatternGSL paper's editing experiment on shared garments: for garments with sleeves,
+four edits — panel scaling (0.8×, 1.2×), curve adjustment (sleeve Bézier/arc curvature ×1.5),
+component removal (sleeves and cuffs), sleeve spread (+10 cm) — each edited pattern linted and
+lowered to a box mesh (and draped with --sim when the simulator is available). Prints a table.
+
+    python bench/edit.py [GARMENTS=12] [--sim]
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+from _data import machine, specs
+
+from gslc.codec.garmentcode import encode
+from gslc.document import print_gsl
+from gslc.edit import apply_edits, parse_edit
+from gslc.lint import lint_text
+from gslc.lower import lower
+from gslc.quantize import quantize
+
+EDITS = {
+    "scale 0.8×": [("scale", "0.8")],
+    "scale 1.2×": [("scale", "1.2")],
+    "sleeve curves ×1.5": [("curve", "x1.5@*sleeve*")],
+    "remove sleeves": [("remove", "*sleeve*,*cuff*")],
+    "sleeve spread +10 cm": [("spread", "10@*sleeve*,*cuff*")],
+}
+
+
+def main(n: int = 12, sim: bool = False):
+    garments = []
+    for name, spec in specs():
+        g, _ = encode(spec)
+        if sum("sleeve" in p.name for p in g.panels) >= 2:
+            garments.append((name, g))
+    garments = garments[:n]
+    drape = None
+    if sim:
+        from gslc.sim import drape as drape  # noqa: F811 (optional stage)
+    print(f"{len(garments)} shared garments with sleeves × {len(EDITS)} edits; {machine()}")
+    print("| edit | edited | lint clean | lowered | median vertices |" + (" draped |" if sim else ""))
+    print("|---|---|---|---|---|" + ("---|" if sim else ""))
+    t0 = time.perf_counter()
+    for label, ops in EDITS.items():
+        edited = clean = lowered = draped = 0
+        verts = []
+        for name, g in garments:
+            try:
+                g2, _ = apply_edits(g, [parse_edit(op, arg) for op, arg in ops])
+            except ValueError as e:
+                print(f"  {name}: {label}: {e}", file=sys.stderr)
+                continue
+            edited += 1
+            g2 = quantize(g2)
+            if lint_text(print_gsl(g2)).has_errors:
+                continue
+            clean += 1
+            try:
+                mesh = lower(g2)
+            except ValueError as e:
+                print(f"  {name}: {label}: lowering failed: {e}", file=sys.stderr)
+                continue
+            lowered += 1
+            verts.append(mesh.n_vertices)
+            if drape is not None:
+                draped += drape(mesh).success
+        med = sorted(verts)[len(verts) // 2] if verts else 0
+        row = f"| {label} | {edited}/{len(garments)} | {clean}/{edited} | {lowered}/{clean} | {med} |"
+        print(row + (f" {draped}/{lowered} |" if sim else ""))
+    print(f"\n{time.perf_counter() - t0:.1f} s")
+
+
+if __name__ == "__main__":
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    main(int(args[0]) if args else 12, "--sim" in sys.argv)
