@@ -1,0 +1,213 @@
+"""From a BoxMesh to the solver's constraint set (NumPy only, no Warp).
+
+Every internal constraint is a two-vertex distance constraint:
+- stretch: each mesh edge, rest length from the 2D pattern (`face_rest`), so a welded seam vertex
+  shared by two panels keeps both panels' flat lengths;
+- bend: the two vertices opposite each interior edge, rest distance of the two triangles unfolded
+  flat (cloth is flat at rest);
+- stitch: each unmerged `seam_pairs` pair, rest length 0.
+Constraints are graph-coloured (no two in one colour share a vertex) so each colour is one
+race-free kernel launch; several garments are concatenated colour by colour into one solve.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..boxmesh import BoxMesh
+
+STRETCH, BEND, STITCH = 0, 1, 2
+
+
+@dataclass(frozen=True, eq=False)
+class Cloth:
+    positions: np.ndarray  # (V, 3) float64 cm
+    faces: np.ndarray  # (F, 3) int64
+    inv_mass: np.ndarray  # (V,) float64, normalized to a mean mass of 1
+    edges: np.ndarray  # (E, 2) mesh edges
+    edge_rest: np.ndarray  # (E,) cm
+    con_ij: np.ndarray  # (C, 2) constraint vertices, sorted by colour
+    con_rest: np.ndarray  # (C,)
+    con_kind: np.ndarray  # (C,) STRETCH / BEND / STITCH
+    colour_offsets: np.ndarray  # (n_colours + 1,) constraint index where each colour starts
+    seam_pairs: np.ndarray  # (K, 2)
+    partner_offsets: np.ndarray  # (V + 1,) CSR: each vertex's seam neighbourhood (see _seam_neighbourhood)
+    partners: np.ndarray
+    attached: np.ndarray  # (V,) bool: held at its height while attachments are on
+    uv: np.ndarray  # (V, 2) pattern position, cm
+    panel: np.ndarray  # (V,) panel index
+    area: float  # cm², from the 2D pattern
+
+    @property
+    def n_vertices(self) -> int:
+        return len(self.positions)
+
+    @property
+    def n_colours(self) -> int:
+        return len(self.colour_offsets) - 1
+
+
+def validate(mesh: BoxMesh) -> str | None:
+    """Why this BoxMesh cannot be simulated, or None."""
+    v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    if v.ndim != 2 or v.shape[1] != 3 or len(v) < 3:
+        return f"no vertices (shape {v.shape})"
+    if f.ndim != 2 or f.shape[1] != 3 or len(f) == 0:
+        return f"no triangles (shape {f.shape})"
+    if f.min() < 0 or f.max() >= len(v):
+        return "face indices out of range"
+    if not np.isfinite(v).all() or not np.isfinite(mesh.face_rest).all():
+        return "non-finite vertex positions"
+    if np.asarray(mesh.face_rest).shape != (len(f), 3, 2):
+        return f"face_rest has shape {np.asarray(mesh.face_rest).shape}, expected {(len(f), 3, 2)}"
+    sp = np.asarray(mesh.seam_pairs).reshape(-1, 2)
+    if len(sp) and (sp.min() < 0 or sp.max() >= len(v)):
+        return "seam pair indices out of range"
+    return None
+
+
+def _rest_lengths(face_rest: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unique mesh edges, their rest lengths (mean over the faces that hold them), and for each
+    face-corner edge (F, 3: edge k runs from corner k to k+1) its index into the unique edges."""
+    corner_edges = np.stack([faces, np.roll(faces, -1, axis=1)], axis=-1)  # (F, 3, 2)
+    lens = np.linalg.norm(face_rest - np.roll(face_rest, -1, axis=1), axis=-1)  # (F, 3)
+    key = np.sort(corner_edges.reshape(-1, 2), axis=1)
+    edges, inverse = np.unique(key, axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    rest = np.bincount(inverse, weights=lens.reshape(-1), minlength=len(edges)) / np.bincount(inverse, minlength=len(edges))
+    return edges, rest, inverse.reshape(faces.shape)
+
+
+def _bending_pairs(faces: np.ndarray, face_rest: np.ndarray, corner_edge: np.ndarray, n_edges: int):
+    """(B, 2) vertex pairs opposite each edge with exactly two faces, and their flat distance."""
+    f_idx = np.repeat(np.arange(len(faces)), 3)
+    k_idx = np.tile(np.arange(3), len(faces))
+    e = corner_edge.reshape(-1)
+    count = np.bincount(e, minlength=n_edges)
+    keep = count[e] == 2
+    e, f_idx, k_idx = e[keep], f_idx[keep], k_idx[keep]
+    order = np.argsort(e, kind="stable")
+    e, f_idx, k_idx = e[order], f_idx[order], k_idx[order]
+    f1, k1, f2, k2 = f_idx[0::2], k_idx[0::2], f_idx[1::2], k_idx[1::2]
+    opp1, opp2 = (k1 + 2) % 3, (k2 + 2) % 3
+    c, d = faces[f1, opp1], faces[f2, opp2]
+    # triangle 1 in its 2D frame: edge from corner k1 (a) to k1+1 (b), apex c
+    a1, b1, c1 = face_rest[f1, k1], face_rest[f1, (k1 + 1) % 3], face_rest[f1, opp1]
+    # triangle 2 holds the same edge reversed (b → a) if consistently oriented
+    same_dir = faces[f2, k2] == faces[f1, k1]
+    a2 = np.where(same_dir[:, None], face_rest[f2, k2], face_rest[f2, (k2 + 1) % 3])
+    b2 = np.where(same_dir[:, None], face_rest[f2, (k2 + 1) % 3], face_rest[f2, k2])
+    d2 = face_rest[f2, opp2]
+    length = np.linalg.norm(b1 - a1, axis=1)
+    ok = length > 1e-9
+
+    def apex(a, b, p):  # coordinates of p along ab and (unsigned) off it
+        u = b - a
+        ln = np.linalg.norm(u, axis=1, keepdims=True)
+        ln = np.where(ln > 1e-12, ln, 1.0)
+        u = u / ln
+        q = p - a
+        along = (q * u).sum(1)
+        off = np.abs(q[:, 0] * u[:, 1] - q[:, 1] * u[:, 0])
+        return along, off
+
+    s1, h1 = apex(a1, b1, c1)
+    s2, h2 = apex(a2, b2, d2)
+    rest = np.hypot(s1 - s2, h1 + h2)  # unfolded flat: apexes on opposite sides of the edge
+    ok &= c != d
+    return np.stack([c, d], 1)[ok], rest[ok]
+
+
+def _seam_neighbourhood(seam: np.ndarray, edges: np.ndarray, nv: int) -> tuple[np.ndarray, np.ndarray]:
+    """CSR lists of the vertices whose triangles never collide with vertex i: its seam partners
+    P(i), their mesh neighbours N(P(i)) and the partners of its neighbours P(N(i)). Across a
+    closed seam those triangles touch i by construction; repelling them would wedge the seam open."""
+    from scipy import sparse
+
+    if len(seam) == 0:
+        return np.zeros(nv + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    ones = np.ones(2 * len(seam))
+    p = sparse.csr_matrix((ones, (np.r_[seam[:, 0], seam[:, 1]], np.r_[seam[:, 1], seam[:, 0]])), shape=(nv, nv))
+    a = sparse.csr_matrix((np.ones(2 * len(edges)), (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])),
+                          shape=(nv, nv))
+    s = (p + a @ p + p @ a).tocsr()
+    s.setdiag(0)
+    s.eliminate_zeros()
+    s.sort_indices()
+    return s.indptr.astype(np.int64), s.indices.astype(np.int64)
+
+
+def colour_constraints(ij: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Greedy colouring of two-vertex constraints: a colour per constraint such that no two
+    constraints of one colour share a vertex. Rounds of a parallel greedy: in each round, every
+    constraint that has the lowest index among the uncoloured ones at both its vertices takes the
+    smallest colour free at both (an independent set, so colours never clash)."""
+    n = len(ij)
+    colour = np.full(n, -1, dtype=np.int64)
+    if n == 0:
+        return colour
+    max_colours = 64
+    used = np.zeros((n_vertices, max_colours), dtype=bool)
+    remaining = np.arange(n)
+    while len(remaining):
+        i, j = ij[remaining, 0], ij[remaining, 1]
+        first = np.full(n_vertices, n, dtype=np.int64)
+        np.minimum.at(first, i, remaining)
+        np.minimum.at(first, j, remaining)
+        win = (first[i] == remaining) & (first[j] == remaining)
+        w = remaining[win]
+        free = ~(used[ij[w, 0]] | used[ij[w, 1]])
+        if not free.any(axis=1).all():
+            grow = np.zeros((n_vertices, max_colours), dtype=bool)
+            used = np.concatenate([used, grow], axis=1)
+            max_colours *= 2
+            continue
+        c = np.argmax(free, axis=1)
+        colour[w] = c
+        used[ij[w, 0], c] = True
+        used[ij[w, 1], c] = True
+        remaining = remaining[~win]
+    return colour
+
+
+def build_cloth(mesh: BoxMesh, attachment_labels: tuple[str, ...] = (), density: float = 1.0) -> Cloth:
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    face_rest = np.asarray(mesh.face_rest, dtype=np.float64)
+    positions = np.asarray(mesh.vertices, dtype=np.float64)
+    nv = len(positions)
+    edges, edge_rest, corner_edge = _rest_lengths(face_rest, faces)
+    bend_ij, bend_rest = _bending_pairs(faces, face_rest, corner_edge, len(edges))
+    seam = np.asarray(mesh.seam_pairs, dtype=np.int64).reshape(-1, 2)
+    seam = seam[seam[:, 0] != seam[:, 1]]
+    seam = np.unique(np.sort(seam, axis=1), axis=0)
+
+    # vertex masses: a third of each adjacent triangle's flat area (any density: only ratios matter)
+    r = face_rest
+    tri_area = 0.5 * np.abs((r[:, 1, 0] - r[:, 0, 0]) * (r[:, 2, 1] - r[:, 0, 1])
+                            - (r[:, 2, 0] - r[:, 0, 0]) * (r[:, 1, 1] - r[:, 0, 1]))
+    mass = np.bincount(faces.reshape(-1), weights=np.repeat(tri_area / 3.0, 3), minlength=nv) * density
+    used = mass > 0
+    mean_mass = mass[used].mean() if used.any() else 1.0
+    inv_mass = np.where(used, mean_mass / np.where(used, mass, 1.0), 0.0)
+
+    ij = np.concatenate([edges, bend_ij, seam])
+    rest = np.concatenate([edge_rest, bend_rest, np.zeros(len(seam))])
+    kind = np.concatenate([np.full(len(edges), STRETCH), np.full(len(bend_ij), BEND), np.full(len(seam), STITCH)])
+    # stitches get colours of their own, solved last in each sweep: a sweep always ends with the
+    # seams closed and the fabric (slightly compliant) takes up what does not fit
+    fabric = colour_constraints(ij[:len(edges) + len(bend_ij)], nv)
+    n_fabric = int(fabric.max()) + 1 if len(fabric) else 0
+    colour = np.concatenate([fabric, colour_constraints(seam, nv) + n_fabric])
+    order = np.argsort(colour, kind="stable")
+    n_colours = int(colour.max()) + 1 if len(colour) else 0
+    offsets = np.searchsorted(colour[order], np.arange(n_colours + 1))
+
+    partner_offsets, partners = _seam_neighbourhood(seam, edges, nv)
+
+    attached = np.zeros(nv, dtype=bool)
+    for label in attachment_labels:
+        attached |= mesh.label_mask(label)
+    return Cloth(positions, faces, inv_mass, edges, edge_rest, ij[order], rest[order], kind[order], offsets,
+                 seam, partner_offsets, partners, attached, np.asarray(mesh.uv, dtype=np.float64),
+                 np.asarray(mesh.vertex_panel, dtype=np.int64), float(tri_area.sum()))

@@ -1,0 +1,400 @@
+"""Warp kernels of the XPBD cloth solver. Units: cm, s. Every kernel runs unchanged on `cpu` and
+`cuda`. Vertices of several garments live in one set of arrays: `vgar[i]` is vertex i's garment
+and per-garment switches (`active`, `gravity_on`, `closing`, `attach_on`, ...) are arrays, so one
+captured graph serves every phase of every garment in a batch. Each garment has its own spatial
+`offset` (garments of a batch sit side by side in space, each on its own copy of the body: the
+body is queried at `x - offset`), so one cloth BVH holds the whole batch without cross-garment
+contacts."""
+from __future__ import annotations
+
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})  # no gradients needed: faster compilation
+
+STRETCH = wp.constant(0)
+BEND = wp.constant(1)
+STITCH = wp.constant(2)
+
+
+@wp.kernel
+def integrate(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], v: wp.array[wp.vec3], inv_mass: wp.array[float],
+              vgar: wp.array[int], active: wp.array[int], gravity_on: wp.array[float], gravity: wp.vec3, dt: float):
+    i = wp.tid()
+    g = vgar[i]
+    x_prev[i] = x[i]
+    if active[g] == 0 or inv_mass[i] == 0.0:
+        return
+    vi = v[i] + gravity * (gravity_on[g] * dt)
+    v[i] = vi
+    x[i] = x[i] + vi * dt
+
+
+@wp.kernel
+def solve_distance(start: int, ij: wp.array[wp.vec2i], rest: wp.array[float], kind: wp.array[int],
+                   lam: wp.array[float], x: wp.array[wp.vec3], inv_mass: wp.array[float], vgar: wp.array[int],
+                   active: wp.array[int], closing: wp.array[int], stretch_compliance: float,
+                   compress_compliance: float, bend_compliance: float, stitch_compliance: float,
+                   max_step: float, dt: float):
+    """XPBD distance constraints of one colour (no two share a vertex). While a garment's
+    stitches close, a stitch (or an edge stretched beyond twice its rest length: the seam triangles
+    of a welded mesh) moves its pair by at most `max_step` cm per projection, so seams close at a
+    bounded speed. Once closed, nothing is capped: a capped stitch would lose every sweep to the
+    uncapped fabric constraints and let a heavy skirt slide off its waistband."""
+    k = start + wp.tid()
+    i = ij[k][0]
+    j = ij[k][1]
+    g = vgar[i]
+    if active[g] == 0:
+        return
+    wi = inv_mass[i]
+    wj = inv_mass[j]
+    w = wi + wj
+    if w == 0.0:
+        return
+    d = x[i] - x[j]
+    length = wp.length(d)
+    if length < 1.0e-7:
+        return
+    c = length - rest[k]
+    kd = kind[k]
+    alpha = stretch_compliance
+    if kd == STRETCH:
+        if c < 0.0:
+            alpha = compress_compliance
+    elif kd == BEND:
+        alpha = bend_compliance
+    elif closing[g] != 0:
+        alpha = stitch_compliance
+    at = alpha / (dt * dt)
+    dl = (-c - at * lam[k]) / (w + at)
+    if closing[g] != 0 and (kd == STITCH or c > rest[k]):
+        cap = max_step / w
+        dl = wp.clamp(dl, -cap, cap)
+    lam[k] = lam[k] + dl
+    n = d / length
+    x[i] = x[i] + n * (wi * dl)
+    x[j] = x[j] - n * (wj * dl)
+
+
+@wp.kernel
+def hold_attached(x: wp.array[wp.vec3], target_y: wp.array[float], attached: wp.array[int], vgar: wp.array[int],
+                  active: wp.array[int], attach_on: wp.array[int]):
+    """Attachment constraint: labelled vertices (waistbands, collars) keep their height and move
+    freely in the horizontal plane, so the seam can still wrap around the body."""
+    i = wp.tid()
+    g = vgar[i]
+    if attached[i] == 0 or active[g] == 0 or attach_on[g] == 0:
+        return
+    p = x[i]
+    x[i] = wp.vec3(p[0], target_y[i], p[2])
+
+
+@wp.func
+def closest_bary(p: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3):
+    """Barycentric coordinates of the point of triangle abc closest to p (Ericson, RTCD 5.1.5)."""
+    ab = b - a
+    ac = c - a
+    ap = p - a
+    d1 = wp.dot(ab, ap)
+    d2 = wp.dot(ac, ap)
+    if d1 <= 0.0 and d2 <= 0.0:
+        return wp.vec3(1.0, 0.0, 0.0)
+    bp = p - b
+    d3 = wp.dot(ab, bp)
+    d4 = wp.dot(ac, bp)
+    if d3 >= 0.0 and d4 <= d3:
+        return wp.vec3(0.0, 1.0, 0.0)
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+        t = d1 / (d1 - d3)
+        return wp.vec3(1.0 - t, t, 0.0)
+    cp = p - c
+    d5 = wp.dot(ab, cp)
+    d6 = wp.dot(ac, cp)
+    if d6 >= 0.0 and d5 <= d6:
+        return wp.vec3(0.0, 0.0, 1.0)
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+        t = d2 / (d2 - d6)
+        return wp.vec3(1.0 - t, 0.0, t)
+    va = d3 * d6 - d5 * d4
+    if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
+        t = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        return wp.vec3(0.0, 1.0 - t, t)
+    denom = 1.0 / (va + vb + vc)
+    v = vb * denom
+    w = vc * denom
+    return wp.vec3(1.0 - v - w, v, w)
+
+
+@wp.func
+def is_partner(i: int, k: int, partner_offsets: wp.array[int], partners: wp.array[int]):
+    for s in range(partner_offsets[i], partner_offsets[i + 1]):
+        if partners[s] == k:
+            return True
+    return False
+
+
+@wp.func
+def excluded(i: int, a: int, b: int, c: int, partner_offsets: wp.array[int], partners: wp.array[int]):
+    """Triangle abc does not collide with vertex i: it holds i or a vertex sewn to i."""
+    if a == i or b == i or c == i:
+        return True
+    return (is_partner(i, a, partner_offsets, partners) or is_partner(i, b, partner_offsets, partners)
+            or is_partner(i, c, partner_offsets, partners))
+
+
+@wp.kernel
+def self_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], cloth: wp.uint64, tri: wp.array[int], vgar: wp.array[int],
+                 active: wp.array[int], partner_offsets: wp.array[int], partners: wp.array[int],
+                 uv: wp.array[wp.vec2], panel: wp.array[int], filter_distance: float,
+                 radius: float, margin: float, dx: wp.array[wp.vec3]):
+    """Vertex-triangle repulsion: a vertex closer than `radius` to the inside of a cloth triangle
+    is pushed out along the triangle normal, to the side it was on at the substep's start. Left out: triangles of the
+    vertex's seam neighbourhood, and triangles of its own panel whose corners lie within
+    `filter_distance` of it in the flat pattern (gathers and tight folds would otherwise fight their
+    own neighbours forever). Only projections inside a triangle count, never onto an edge or corner.
+    `margin` widens the query box because the BVH is refitted once per frame."""
+    i = wp.tid()
+    dx[i] = wp.vec3(0.0)
+    if active[vgar[i]] == 0:
+        return
+    p = x[i]
+    pi = panel[i]
+    ui = uv[i]
+    ext = wp.vec3(radius + margin)
+    query = wp.mesh_query_aabb(cloth, p - ext, p + ext)
+    f = int(0)
+    acc = wp.vec3(0.0)
+    while wp.mesh_query_next(query, f):
+        a = tri[3 * f]
+        b = tri[3 * f + 1]
+        c = tri[3 * f + 2]
+        if excluded(i, a, b, c, partner_offsets, partners):
+            continue
+        if panel[a] == pi and wp.length(uv[a] - ui) < filter_distance:
+            continue
+        pa = x[a]
+        pb = x[b]
+        pc = x[c]
+        bary = closest_bary(p, pa, pb, pc)
+        if bary[0] < 1.0e-3 or bary[1] < 1.0e-3 or bary[2] < 1.0e-3:
+            continue
+        q = pa * bary[0] + pb * bary[1] + pc * bary[2]
+        d = p - q
+        dist = wp.length(d)
+        if dist >= radius:
+            continue
+        nrm = wp.cross(pb - pa, pc - pa)
+        ln = wp.length(nrm)
+        if ln < 1.0e-9:
+            continue
+        nrm = nrm / ln
+        # the side the vertex was on at the start of the substep: a vertex that has just passed
+        # through is pushed back, not onward
+        pq = x_prev[a] * bary[0] + x_prev[b] * bary[1] + x_prev[c] * bary[2]
+        pn = wp.cross(x_prev[b] - x_prev[a], x_prev[c] - x_prev[a])
+        side = wp.where(wp.dot(x_prev[i] - pq, pn) < 0.0, -1.0, 1.0)
+        acc = acc + nrm * (side * 0.5 * (radius - dist))
+    dx[i] = acc
+
+
+@wp.func
+def push_without_kick(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], i: int, target: wp.vec3, n: wp.vec3,
+                      keep_tangential: float):
+    """Move vertex i to `target` (a contact push along unit normal n, friction included) without
+    turning the push into velocity: the substep's displacement keeps the tangential part of the
+    move to `target` and the outward normal part of the move before the push, and loses an inward
+    one (an inelastic contact). Without this, separating two layers that came closer than the
+    thickness would fling them apart, and a resting contact would never settle.
+    `keep_tangential` < 1 damps the tangential velocity too (friction between cloth layers)."""
+    un = wp.dot(x[i] - x_prev[i], n)
+    w = target - x_prev[i]
+    x[i] = target
+    x_prev[i] = target - ((w - n * wp.dot(w, n)) * keep_tangential + n * wp.max(un, 0.0))
+
+
+@wp.kernel
+def apply_dx(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], dx: wp.array[wp.vec3], keep_tangential: float):
+    i = wp.tid()
+    d = dx[i]
+    length = wp.length(d)
+    if length > 0.0:
+        push_without_kick(x, x_prev, i, x[i] + d, d / length, keep_tangential)
+
+
+@wp.kernel
+def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
+                 offset: wp.array[wp.vec3], friction: wp.array[float], body: wp.uint64, thickness: float,
+                 radius: float):
+    """Push vertices out of the body to `thickness` above its surface (closest point on the body
+    mesh, inside/outside from the angle-weighted normal) with position-based Coulomb friction:
+    the tangential motion of this substep is cancelled up to `friction` × the push-out depth."""
+    i = wp.tid()
+    g = vgar[i]
+    if active[g] == 0:
+        return
+    o = offset[g]
+    p = x[i] - o
+    q = wp.mesh_query_point_sign_normal(body, p, radius)
+    if not q.result:
+        return
+    cp = wp.mesh_eval_position(body, q.face, q.u, q.v)
+    d = p - cp
+    dist = wp.length(d)
+    n = wp.mesh_eval_face_normal(body, q.face)
+    if dist > 1.0e-6:
+        n = d / dist
+        if q.sign < 0.0:
+            n = -n
+    sd = dist
+    if q.sign < 0.0:
+        sd = -dist
+    if sd >= thickness:
+        return
+    depth = thickness - sd
+    pn = p + n * depth
+    moved = pn - (x_prev[i] - o)
+    tangential = moved - n * wp.dot(moved, n)
+    lt = wp.length(tangential)
+    mu = friction[g]
+    if lt > 0.0:
+        if lt <= mu * depth:
+            pn = pn - tangential
+        else:
+            pn = pn - tangential * (mu * depth / lt)
+    push_without_kick(x, x_prev, i, pn + o, n, 1.0)
+
+
+@wp.kernel
+def update_velocity(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], v: wp.array[wp.vec3], vgar: wp.array[int],
+                    active: wp.array[int], closing: wp.array[int], damping: float, closing_damping: float,
+                    max_speed: float, dt: float):
+    """v from the substep's displacement; damped (more strongly while the stitches close, so the
+    panels glide together rather than swing); clamped to `max_speed` (cm/s)."""
+    i = wp.tid()
+    g = vgar[i]
+    if active[g] == 0:
+        v[i] = wp.vec3(0.0)
+        return
+    vi = (x[i] - x_prev[i]) / dt
+    vi = vi * wp.where(closing[g] != 0, closing_damping, damping)
+    s = wp.length(vi)
+    if s > max_speed:
+        vi = vi * (max_speed / s)
+    v[i] = vi
+
+
+@wp.kernel
+def frame_stats(x: wp.array[wp.vec3], x_frame: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
+                offset: wp.array[wp.vec3], lo: wp.vec3, hi: wp.vec3, static_threshold: float,
+                stats: wp.array2d[float]):
+    """Per garment: [0] vertices that moved more than `static_threshold` this frame, [1]
+    non-finite vertices, [2] vertices outside the box [lo, hi] around the body."""
+    i = wp.tid()
+    g = vgar[i]
+    p = x[i]
+    if active[g] != 0:
+        if wp.length(p - x_frame[i]) > static_threshold:
+            wp.atomic_add(stats, g, 0, 1.0)
+        if not wp.isfinite(p):
+            wp.atomic_add(stats, g, 1, 1.0)
+        q = p - offset[g]
+        if q[0] < lo[0] or q[1] < lo[1] or q[2] < lo[2] or q[0] > hi[0] or q[1] > hi[1] or q[2] > hi[2]:
+            wp.atomic_add(stats, g, 2, 1.0)
+    x_frame[i] = p
+
+
+@wp.kernel
+def stitch_gaps(seam: wp.array[wp.vec2i], x: wp.array[wp.vec3], vgar: wp.array[int], stats: wp.array2d[float]):
+    """Per garment: [3] the largest distance between two sewn vertices."""
+    k = wp.tid()
+    i = seam[k][0]
+    wp.atomic_max(stats, vgar[i], 3, wp.length(x[i] - x[seam[k][1]]))
+
+
+@wp.kernel
+def zero_stats(stats: wp.array2d[float]):
+    g, c = wp.tid()
+    stats[g, c] = 0.0
+
+
+# ---------------------------------------------------------------- final measurements
+
+@wp.func
+def segment_hits_triangle(p: wp.vec3, q: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3):
+    """Möller–Trumbore: does the segment pq cross triangle abc?"""
+    d = q - p
+    e1 = b - a
+    e2 = c - a
+    h = wp.cross(d, e2)
+    det = wp.dot(e1, h)
+    if wp.abs(det) < 1.0e-12:
+        return False
+    inv = 1.0 / det
+    s = p - a
+    u = inv * wp.dot(s, h)
+    if u < 0.0 or u > 1.0:
+        return False
+    qv = wp.cross(s, e1)
+    v = inv * wp.dot(d, qv)
+    if v < 0.0 or u + v > 1.0:
+        return False
+    t = inv * wp.dot(e2, qv)
+    return t > 0.0 and t < 1.0
+
+
+@wp.kernel
+def count_body_crossings(edges: wp.array[wp.vec2i], x: wp.array[wp.vec3], vgar: wp.array[int],
+                         offset: wp.array[wp.vec3], body: wp.uint64, counts: wp.array[int]):
+    """Cloth edges that cross the body surface (GarmentCode's cloth-body intersection count)."""
+    k = wp.tid()
+    i = edges[k][0]
+    j = edges[k][1]
+    g = vgar[i]
+    o = offset[g]
+    a = x[i] - o
+    d = x[j] - o - a
+    length = wp.length(d)
+    if length < 1.0e-7:
+        return
+    hit = wp.mesh_query_ray(body, a, d / length, length)
+    if hit.result:
+        wp.atomic_add(counts, g, 1)
+
+
+@wp.kernel
+def count_self_crossings(edges: wp.array[wp.vec2i], x: wp.array[wp.vec3], vgar: wp.array[int],
+                         cloth: wp.uint64, tri: wp.array[int], partner_offsets: wp.array[int],
+                         partners: wp.array[int], counts: wp.array[int]):
+    """Cloth edges that cross a cloth triangle not adjacent to them (nor to a vertex sewn to
+    their ends): GarmentCode's cloth self-intersection count."""
+    k = wp.tid()
+    i = edges[k][0]
+    j = edges[k][1]
+    p = x[i]
+    q = x[j]
+    query = wp.mesh_query_aabb(cloth, wp.min(p, q), wp.max(p, q))
+    f = int(0)
+    while wp.mesh_query_next(query, f):
+        a = tri[3 * f]
+        b = tri[3 * f + 1]
+        c = tri[3 * f + 2]
+        if excluded(i, a, b, c, partner_offsets, partners) or excluded(j, a, b, c, partner_offsets, partners):
+            continue
+        if segment_hits_triangle(p, q, x[a], x[b], x[c]):
+            wp.atomic_add(counts, vgar[i], 1)
+            break
+
+
+@wp.kernel
+def body_distance(x: wp.array[wp.vec3], vgar: wp.array[int], offset: wp.array[wp.vec3], body: wp.uint64,
+                  radius: float, sd: wp.array[float]):
+    """Signed distance of each vertex to the body (negative inside), `radius` where farther."""
+    i = wp.tid()
+    p = x[i] - offset[vgar[i]]
+    q = wp.mesh_query_point_sign_normal(body, p, radius)
+    sd[i] = radius
+    if q.result:
+        dist = wp.length(p - wp.mesh_eval_position(body, q.face, q.u, q.v))
+        sd[i] = wp.where(q.sign < 0.0, -dist, dist)

@@ -1,0 +1,119 @@
+"""Simulation settings and the per-garment report (GarmentCode's failure taxonomy)."""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+# GarmentCode's labels (its sim stats "fails"), plus the solver's own numeric failures
+SUCCESS = "success"
+STATIC_EQUILIBRIUM = "static_equilibrium"  # not static by the last frame
+BODY_INTERSECTION = "cloth_body_intersection"  # more than max_body_intersections crossing edges
+SELF_INTERSECTION = "cloth_self_intersection"  # more than max_self_intersections
+CRASHES = "crashes"  # the garment could not be lowered or simulated at all
+TIMEOUT = "timeout"  # wall-clock limit reached
+NAN = "nan"  # non-finite positions
+EXPLOSION = "explosion"  # the mesh tore apart (edges far beyond their rest length)
+STITCHES_OPEN = "stitches_open"  # sewn vertices still apart at the end (unmerged seams only)
+LABELS = (SUCCESS, STATIC_EQUILIBRIUM, BODY_INTERSECTION, SELF_INTERSECTION, CRASHES, TIMEOUT, NAN, EXPLOSION,
+          STITCHES_OPEN)
+# when several failures apply, `label` is the first of them in this order
+PRECEDENCE = (CRASHES, NAN, EXPLOSION, TIMEOUT, STITCHES_OPEN, STATIC_EQUILIBRIUM, BODY_INTERSECTION,
+              SELF_INTERSECTION)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """The fixed protocol (GarmentCode's default_sim_props.yaml) and the solver's settings. cm, s."""
+
+    fps: float = 60.0
+    substeps: int = 10
+    iterations: int = 2  # constraint sweeps per substep
+    max_frames: int = 2400
+    zero_gravity_frames: int = 10  # gravity off at least this long ...
+    max_closing_frames: int = 120  # ... and on once the stitches are closed, or after this many frames
+    static_threshold: float = 0.03  # cm a vertex may move in a frame and count as still
+    non_static_percent: float = 1.5  # static when fewer than this % of vertices move more
+    max_body_intersections: int = 35
+    max_self_intersections: int = 300
+    attachment_frames: int = 400  # attachments released at this frame (or once static while held)
+    attachment_labels: tuple[str, ...] = ("lower_interface", "right_collar", "left_collar", "strapless_top")
+    body_thickness: float = 0.3  # cm kept between cloth and body (GarmentCode: 0.25)
+    body_query_radius: float = 2.0  # cm: how deep inside the body a vertex is still found
+    self_thickness: float = 0.3  # cm between cloth layers
+    self_collision: bool = True
+    self_friction: float = 0.5  # share of a contacting vertex's tangential velocity lost per substep
+    self_filter_edges: float = 3.0  # same-panel cloth this many mean edge lengths apart in the pattern never collides
+    friction: float = 0.5  # GarmentCode body_friction
+    closing_friction: float = 0.1  # while the stitches close, so seams slide over shoulders
+    gravity: float = 981.0  # cm/s²
+    damping: float = 2.0  # 1/s: velocity decays as exp(-damping t)
+    closing_damping: float = 30.0  # 1/s, while the stitches close
+    max_speed: float = 2500.0  # cm/s (GarmentCode global_max_velocity 25 m/s)
+    closing_speed: float = 300.0  # cm/s: stitches and overstretched edges close at most this fast
+    stretch_compliance: float = 1.0e-8  # XPBD compliance (normalized masses, s²): nearly inextensible
+    compress_compliance: float = 2.0e-7  # cloth buckles rather than resisting compression
+    bend_compliance: float = 2.0e-5  # soft fabric (GarmentCode garment_edge_ke 1)
+    stitch_tolerance: float = 0.5  # cm: a stitch counts as closed
+    max_stitch_gap: float = 1.0  # cm: a larger gap at the end is a failure
+    explosion_strain: float = 3.0  # an edge longer than this × its rest length: torn apart
+    max_time: float = 600.0  # s of wall-clock per run (GarmentCode max_sim_time)
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / (self.fps * self.substeps)
+
+
+@dataclass
+class DrapeResult:
+    """What one garment's drape did. `success` is True only when `label` is "success"."""
+
+    name: str
+    success: bool
+    label: str
+    failures: list[str] = field(default_factory=list)
+    detail: str = ""
+    frames: int = 0
+    closing_frames: int = 0  # frames with gravity off while the stitches closed
+    release_frame: int | None = None  # when attachments were let go (None: nothing attached)
+    static: bool = False
+    time_s: float = 0.0  # wall-clock of the solve (shared by a batch: its total)
+    device: str = ""
+    n_vertices: int = 0
+    n_faces: int = 0
+    body_intersections: int = 0  # cloth edges crossing the body
+    self_intersections: int = 0  # cloth edges crossing the cloth
+    max_stitch_gap_cm: float = 0.0
+    mean_stitch_gap_cm: float = 0.0
+    penetrating_vertices: int = 0  # vertices inside the body
+    max_penetration_cm: float = 0.0  # deepest of them
+    min_body_distance_cm: float = 0.0
+    max_strain: float = 0.0  # largest edge length / rest length − 1
+    mean_strain: float = 0.0  # mean |length / rest − 1|
+    vertices: np.ndarray | None = field(default=None, repr=False)  # (V, 3) draped positions, cm
+    faces: np.ndarray | None = field(default=None, repr=False)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d.pop("vertices")
+        d.pop("faces")
+        return d
+
+
+def classify(r: DrapeResult, cfg: SimConfig, merged: bool) -> None:
+    """Set failures, label and success from the measured fields (in place)."""
+    fails = list(r.failures)
+    if not r.static and not fails:
+        fails.append(STATIC_EQUILIBRIUM)
+    if r.max_strain > cfg.explosion_strain - 1.0 and EXPLOSION not in fails:
+        fails.append(EXPLOSION)
+    if not merged and r.max_stitch_gap_cm > cfg.max_stitch_gap:
+        fails.append(STITCHES_OPEN)
+    if r.body_intersections > cfg.max_body_intersections:
+        fails.append(BODY_INTERSECTION)
+    if r.self_intersections > cfg.max_self_intersections:
+        fails.append(SELF_INTERSECTION)
+    fails = [f for f in PRECEDENCE if f in fails]
+    r.failures = fails
+    r.label = fails[0] if fails else SUCCESS
+    r.success = not fails

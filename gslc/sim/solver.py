@@ -1,0 +1,315 @@
+"""The batch XPBD cloth solver: one or many garments, one set of Warp arrays, one captured graph.
+
+A frame is `substeps` × (integrate → `iterations` × one launch per constraint colour → attachments
+→ self contact → body contact → velocity update), then the per-frame statistics; the whole frame
+is captured once (`wp.ScopedCapture`: a CUDA graph on GPU, Warp's recorded replay on CPU) and
+replayed with `wp.capture_launch`. What differs between phases (gravity, soft/stiff stitches,
+attachments, friction, frozen garments) is per-garment data the graph reads, so one graph serves
+every phase of every garment of a batch; the host only flips those switches between frames.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import warp as wp
+
+from . import kernels as K
+from .body import Body
+from .cloth import Cloth
+from .result import EXPLOSION, NAN, STATIC_EQUILIBRIUM, TIMEOUT, SimConfig
+
+_SPACING = 400.0  # cm between garments of a batch (each on its own copy of the body)
+
+
+@dataclass
+class GarmentState:
+    n_vertices: int
+    start: int  # first vertex in the batch arrays
+    has_seams: bool
+    has_attachments: bool
+    phase: str = "closing"  # closing → held (attachments on) → free → done
+    best_gap: float = float("inf")
+    best_gap_frame: int = 0
+    closing_frames: int = 0
+    release_frame: int | None = None
+    frames: int = 0
+    static: bool = False
+    failure: str | None = None
+    detail: str = ""
+
+
+def _wp(a, dtype, device):
+    return wp.array(np.ascontiguousarray(a), dtype=dtype, device=device)
+
+
+class BatchSolver:
+    def __init__(self, cloths: list[Cloth], body: Body, cfg: SimConfig, device: str = "cpu"):
+        self.cfg, self.device, self.cloths = cfg, device, cloths
+        n = len(cloths)
+        counts = np.array([c.n_vertices for c in cloths])
+        starts = np.concatenate([[0], np.cumsum(counts)])
+        self.starts = starts
+        self.offsets = np.zeros((n, 3))
+        self.offsets[:, 0] = np.arange(n) * _SPACING
+        vgar = np.repeat(np.arange(n), counts)
+        x = np.concatenate([c.positions + self.offsets[g] for g, c in enumerate(cloths)])
+        faces = np.concatenate([c.faces + starts[g] for g, c in enumerate(cloths)])
+        edges = np.concatenate([c.edges + starts[g] for g, c in enumerate(cloths)])
+        seam = np.concatenate([c.seam_pairs + starts[g] for g, c in enumerate(cloths)]).reshape(-1, 2)
+        # constraints of all garments, merged colour by colour (garments share no vertices)
+        n_colours = max(c.n_colours for c in cloths)
+        ij, rest, kind, colour_offsets = [], [], [], [0]
+        for col in range(n_colours):
+            size = 0
+            for g, c in enumerate(cloths):
+                if col < c.n_colours:
+                    a, b = c.colour_offsets[col], c.colour_offsets[col + 1]
+                    ij.append(c.con_ij[a:b] + starts[g])
+                    rest.append(c.con_rest[a:b])
+                    kind.append(c.con_kind[a:b])
+                    size += b - a
+            colour_offsets.append(colour_offsets[-1] + size)
+        self.colour_offsets = colour_offsets
+        partner_offsets = [np.array([0])]
+        partners = []
+        base = 0
+        for g, c in enumerate(cloths):
+            partner_offsets.append(c.partner_offsets[1:] + base)
+            partners.append(c.partners + starts[g])
+            base += len(c.partners)
+        partner_offsets = np.concatenate(partner_offsets)
+        partners = np.concatenate(partners) if base else np.zeros(1, dtype=np.int64)
+
+        self.rest_edges = edges
+        self.edge_rest = np.concatenate([c.edge_rest for c in cloths])
+        self.vgar_np = vgar
+        d = device
+        self.x = _wp(x, wp.vec3, d)
+        self.x_prev = _wp(x, wp.vec3, d)
+        self.x_frame = _wp(x, wp.vec3, d)
+        self.v = wp.zeros(len(x), dtype=wp.vec3, device=d)
+        self.dx = wp.zeros(len(x), dtype=wp.vec3, device=d)
+        self.inv_mass = _wp(np.concatenate([c.inv_mass for c in cloths]), float, d)
+        self.vgar = _wp(vgar, int, d)
+        self.target_y = _wp(x[:, 1], float, d)
+        self.attached = _wp(np.concatenate([c.attached for c in cloths]).astype(np.int32), int, d)
+        self.con_ij = _wp(np.concatenate(ij).astype(np.int32) if ij else np.zeros((0, 2), np.int32), wp.vec2i, d)
+        self.con_rest = _wp(np.concatenate(rest) if rest else np.zeros(0), float, d)
+        self.con_kind = _wp(np.concatenate(kind).astype(np.int32) if kind else np.zeros(0, np.int32), int, d)
+        self.lam = wp.zeros(len(self.con_rest), dtype=float, device=d)
+        self.seam = _wp(seam.astype(np.int32), wp.vec2i, d)
+        self.edges = _wp(edges.astype(np.int32), wp.vec2i, d)
+        self.tri = _wp(faces.reshape(-1).astype(np.int32), int, d)
+        self.partner_offsets = _wp(partner_offsets.astype(np.int32), int, d)
+        self.partners = _wp(partners.astype(np.int32), int, d)
+        self.offset = _wp(self.offsets, wp.vec3, d)
+        self.uv = _wp(np.concatenate([c.uv for c in cloths]), wp.vec2, d)
+        self.panel = _wp(np.concatenate([c.panel + 1000 * g for g, c in enumerate(cloths)]).astype(np.int32), int, d)
+        mean_edge = float(np.mean(np.concatenate([c.edge_rest for c in cloths])))
+        self.filter_distance = cfg.self_filter_edges * mean_edge
+        self.cloth_mesh = wp.Mesh(points=self.x, indices=self.tri)
+        self.body = wp.Mesh(points=_wp(body.vertices, wp.vec3, d), indices=_wp(body.faces.reshape(-1).astype(np.int32), int, d))
+        lo, hi = body.bounds
+        self.box_lo, self.box_hi = wp.vec3(*(lo - 100.0)), wp.vec3(*(hi + 100.0))
+        # per-garment switches (host copies are the truth; uploaded when they change)
+        self.h_active = np.ones(n, np.int32)
+        self.h_gravity = np.zeros(n, np.float32)
+        self.h_closing = np.ones(n, np.int32)
+        self.h_attach = np.zeros(n, np.int32)
+        self.h_friction = np.full(n, cfg.closing_friction, np.float32)
+        self.active = _wp(self.h_active, int, d)
+        self.gravity_on = _wp(self.h_gravity, float, d)
+        self.closing = _wp(self.h_closing, int, d)
+        self.attach_on = _wp(self.h_attach, int, d)
+        self.friction = _wp(self.h_friction, float, d)
+        self.stats = wp.zeros((n, 4), dtype=float, device=d)
+        self.states = [GarmentState(int(counts[g]), int(starts[g]), len(c.seam_pairs) > 0, bool(c.attached.any()))
+                       for g, c in enumerate(cloths)]
+        self.graph = None
+
+    # ------------------------------------------------------------ one frame
+    def _launch_frame(self):
+        cfg, d = self.cfg, self.device
+        n = len(self.vgar_np)
+        dt = cfg.dt
+        max_step = cfg.closing_speed * dt / cfg.iterations
+        damping = math.exp(-cfg.damping * dt)
+        gravity = wp.vec3(0.0, -cfg.gravity, 0.0)
+        for _ in range(cfg.substeps):
+            wp.launch(K.integrate, n, [self.x, self.x_prev, self.v, self.inv_mass, self.vgar, self.active,
+                                       self.gravity_on, gravity, dt], device=d)
+            self.lam.zero_()
+            for _ in range(cfg.iterations):
+                for c in range(len(self.colour_offsets) - 1):
+                    a, b = self.colour_offsets[c], self.colour_offsets[c + 1]
+                    wp.launch(K.solve_distance, b - a,
+                              [a, self.con_ij, self.con_rest, self.con_kind, self.lam, self.x, self.inv_mass,
+                               self.vgar, self.active, self.closing, cfg.stretch_compliance,
+                               cfg.compress_compliance, cfg.bend_compliance, 0.0, max_step, dt], device=d)
+            wp.launch(K.hold_attached, n, [self.x, self.target_y, self.attached, self.vgar, self.active,
+                                           self.attach_on], device=d)
+            if cfg.self_collision:
+                wp.launch(K.self_contact, n, [self.x, self.x_prev, self.cloth_mesh.id, self.tri, self.vgar, self.active,
+                                              self.partner_offsets, self.partners, self.uv, self.panel,
+                                              self.filter_distance, cfg.self_thickness, 0.5, self.dx], device=d)
+                wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, 1.0 - cfg.self_friction], device=d)
+            wp.launch(K.body_contact, n, [self.x, self.x_prev, self.vgar, self.active, self.offset, self.friction,
+                                          self.body.id, cfg.body_thickness, cfg.body_query_radius], device=d)
+            wp.launch(K.update_velocity, n, [self.x, self.x_prev, self.v, self.vgar, self.active, self.closing,
+                                             damping, math.exp(-cfg.closing_damping * dt), cfg.max_speed, dt],
+                      device=d)
+        wp.launch(K.zero_stats, self.stats.shape, [self.stats], device=d)
+        wp.launch(K.frame_stats, n, [self.x, self.x_frame, self.vgar, self.active, self.offset, self.box_lo,
+                                     self.box_hi, cfg.static_threshold, self.stats], device=d)
+        if len(self.seam.shape) and self.seam.shape[0]:
+            wp.launch(K.stitch_gaps, self.seam.shape[0], [self.seam, self.x, self.vgar, self.stats], device=d)
+
+    def frame(self):
+        self.cloth_mesh.refit()
+        if self.graph is None:
+            with wp.ScopedCapture(device=self.device, force_module_load=False) as cap:
+                self._launch_frame()
+            self.graph = cap.graph
+        wp.capture_launch(self.graph)
+
+    def _upload(self):
+        self.active.assign(self.h_active)
+        self.gravity_on.assign(self.h_gravity)
+        self.closing.assign(self.h_closing)
+        self.attach_on.assign(self.h_attach)
+        self.friction.assign(self.h_friction)
+
+    # ------------------------------------------------------------ the protocol
+    def run(self, max_frames: int | None = None, deadline: float | None = None, progress=None) -> float:
+        """Simulate until every garment is done; returns the wall-clock seconds."""
+        cfg = self.cfg
+        max_frames = cfg.max_frames if max_frames is None else max_frames
+        self.load()
+        t0 = time.perf_counter()
+        deadline = t0 + cfg.max_time if deadline is None else deadline
+        frame = 0
+        while frame < max_frames and self.h_active.any():
+            self.frame()
+            frame += 1
+            stats = self.stats.numpy()
+            changed = False
+            for g, s in enumerate(self.states):
+                if self.h_active[g] == 0:
+                    continue
+                changed |= self._advance(g, s, frame, stats[g])
+            if changed:
+                self._upload()
+            if progress is not None:
+                progress(frame, int(self.h_active.sum()))
+            if time.perf_counter() > deadline:
+                for g, s in enumerate(self.states):
+                    if self.h_active[g]:
+                        s.failure, s.detail, s.frames = TIMEOUT, f"wall-clock limit {cfg.max_time:.0f} s", frame
+                        self.h_active[g] = 0
+                break
+        for g, s in enumerate(self.states):
+            if self.h_active[g]:
+                s.frames = frame
+                self.h_active[g] = 0
+        wp.synchronize_device(self.device)
+        return time.perf_counter() - t0
+
+    def load(self):
+        """Compile and load the kernels (outside the timed run; cached on disk after the first time)."""
+        for k in (K.integrate, K.solve_distance, K.hold_attached, K.self_contact, K.apply_dx, K.body_contact,
+                  K.update_velocity, K.frame_stats, K.stitch_gaps, K.zero_stats):
+            wp.load_module(k.module, device=self.device)
+
+    def _advance(self, g: int, s: GarmentState, frame: int, st: np.ndarray) -> bool:
+        """Move garment g through its phases after a frame; True when a switch changed."""
+        cfg = self.cfg
+        moving, nonfinite, outside, gap = st
+        s.frames = frame
+        if nonfinite > 0:
+            return self._finish(g, s, NAN, f"{int(nonfinite)} non-finite vertices at frame {frame}")
+        if outside > 0.01 * s.n_vertices:
+            return self._finish(g, s, STATIC_EQUILIBRIUM if self._strain_ok(g) else EXPLOSION,
+                                f"{int(outside)} vertices left the body's surroundings by frame {frame}")
+        still = moving < cfg.non_static_percent / 100.0 * s.n_vertices
+        if s.phase == "closing":
+            closed = gap <= cfg.stitch_tolerance
+            if gap < s.best_gap - 0.05:
+                s.best_gap, s.best_gap_frame = gap, frame
+            stalled = frame - s.best_gap_frame >= 10  # soft stitches make no more headway: go stiff
+            if frame >= cfg.zero_gravity_frames and (closed or stalled or frame >= cfg.max_closing_frames):
+                s.closing_frames = frame
+                s.phase = "held" if s.has_attachments else "free"
+                self.h_closing[g], self.h_gravity[g], self.h_friction[g] = 0, 1.0, cfg.friction
+                self.h_attach[g] = 1 if s.has_attachments else 0
+                return True
+            return False
+        gravity_frames = frame - s.closing_frames
+        if s.phase == "held":
+            if frame >= cfg.attachment_frames or (still and gravity_frames >= 30):
+                s.phase, s.release_frame = "free", frame
+                self.h_attach[g] = 0
+                return True
+            return False
+        if still and gravity_frames >= 30 and (s.release_frame is None or frame - s.release_frame >= 10):
+            s.static = True
+            return self._finish(g, s, None, "")
+        return False
+
+    def _finish(self, g, s, failure, detail) -> bool:
+        s.failure, s.phase = failure, "done"
+        if detail:
+            s.detail = f"{s.detail}; {detail}" if s.detail else detail
+        self.h_active[g] = 0
+        return True
+
+    def _strain_ok(self, g: int) -> bool:
+        x = self.x.numpy()
+        sel = self.vgar_np[self.rest_edges[:, 0]] == g
+        e = self.rest_edges[sel]
+        ln = np.linalg.norm(x[e[:, 0]] - x[e[:, 1]], axis=1)
+        return bool(np.all(ln <= self.cfg.explosion_strain * np.maximum(self.edge_rest[sel], 1e-6)))
+
+    # ------------------------------------------------------------ measurements
+    def measure(self) -> list[dict]:
+        """Final measurements of every garment (positions back in the body's frame)."""
+        d = self.device
+        n = len(self.cloths)
+        self.cloth_mesh.refit()
+        body_hits = wp.zeros(n, dtype=int, device=d)
+        self_hits = wp.zeros(n, dtype=int, device=d)
+        sd = wp.zeros(len(self.vgar_np), dtype=float, device=d)
+        ne = self.edges.shape[0]
+        wp.launch(K.count_body_crossings, ne, [self.edges, self.x, self.vgar, self.offset, self.body.id, body_hits],
+                  device=d)
+        wp.launch(K.count_self_crossings, ne, [self.edges, self.x, self.vgar, self.cloth_mesh.id, self.tri,
+                                               self.partner_offsets, self.partners, self_hits], device=d)
+        radius = 10.0
+        wp.launch(K.body_distance, len(self.vgar_np), [self.x, self.vgar, self.offset, self.body.id, radius, sd],
+                  device=d)
+        x = self.x.numpy().astype(np.float64)
+        sd = sd.numpy()
+        bh, sh = body_hits.numpy(), self_hits.numpy()
+        out = []
+        for g, c in enumerate(self.cloths):
+            a, b = self.starts[g], self.starts[g + 1]
+            xg = x[a:b] - self.offsets[g]
+            ln = np.linalg.norm(xg[c.edges[:, 0]] - xg[c.edges[:, 1]], axis=1)
+            ratio = ln / np.maximum(c.edge_rest, 1e-9)
+            gaps = np.linalg.norm(xg[c.seam_pairs[:, 0]] - xg[c.seam_pairs[:, 1]], axis=1) if len(c.seam_pairs) else np.zeros(1)
+            sdg = sd[a:b]
+            inside = sdg < 0
+            finite = np.isfinite(xg).all()
+            out.append(dict(
+                vertices=xg, body_intersections=int(bh[g]), self_intersections=int(sh[g]),
+                max_stitch_gap_cm=float(gaps.max()) if finite else float("inf"),
+                mean_stitch_gap_cm=float(gaps.mean()) if finite else float("inf"),
+                penetrating_vertices=int(inside.sum()),
+                max_penetration_cm=float(-sdg.min()) if inside.any() else 0.0,
+                min_body_distance_cm=float(sdg.min()) if finite else float("nan"),
+                max_strain=float(ratio.max() - 1.0) if finite else float("inf"),
+                mean_strain=float(np.abs(ratio - 1.0).mean()) if finite else float("inf"),
+            ))
+        return out
