@@ -346,6 +346,21 @@ def test_seams_chained_at_a_corner_merge_transitively():
     assert np.allclose(mm.vertices[m_of[a]], (mu.vertices[a] + mu.vertices[b] + mu.vertices[c]) / 3)
 
 
+def test_cone_apex_faces_collapse_and_are_dropped():
+    # a triangle's two long sides sewn together (a cone): the apex sews to itself and the apex
+    # triangle, whose other two corners merge, is dropped from the merged mesh
+    tri = Panel("T", np.array([[0, 0], [10, 0], [5, 20]], float), (Line(), Line(), Line()))
+    g = Garment((tri,), (Stitch(EdgeRef("T", 1), EdgeRef("T", 2)),))
+    mu, mm = lower(g, 1.0, merge=False), lower(g, 1.0)
+    apex = _corner_vertex(mu, g, "T", (5, 20))
+    assert apex not in mu.seam_pairs  # a vertex is not listed as sewn to itself
+    assert mm.n_vertices == mu.n_vertices - len(mu.seam_pairs)
+    assert mm.n_faces < mu.n_faces
+    f = mm.faces
+    assert ((f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])).all()
+    assert len(mm.face_rest) == len(mm.face_panel) == mm.n_faces
+
+
 def test_right_wrong_pairs_start_with_start():
     g = Garment((_square("A", 0), _square("B", 20)), (Stitch(EdgeRef("A", 1), EdgeRef("B", 3), right_wrong=True),))
     mu = lower(g, 1.0, merge=False)

@@ -8,6 +8,8 @@ one angle is non-zero. Built with NumPy, not scipy, to keep scipy's import off `
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..ir import Placement
@@ -16,7 +18,7 @@ ROTATION_ORDERS = ("xyz", "mesher")
 
 
 def _axis_rotation(axis: int, degrees: float) -> np.ndarray:
-    c, s = np.cos(np.radians(degrees)), np.sin(np.radians(degrees))
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
     i, j = [(1, 2), (2, 0), (0, 1)][axis]
     r = np.eye(3)
     r[i, i], r[i, j], r[j, i], r[j, j] = c, -s, s, c
