@@ -158,7 +158,7 @@ def lower(garment: Garment, resolution: float = 1.0, merge: bool = True,
     merged_boundary = np.zeros(len(keep), dtype=bool)
     merged_boundary[new_id[boundary]] = True
     faces = new_id[faces]
-    # faces whose corners merge (e.g. at a dart tip) are dropped, as GarmentCode does
+    # faces whose corners merge (the apex of a cone sewn onto itself) are dropped, as GarmentCode does
     ok = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
     return BoxMesh(merged_xyz, faces[ok], face_rest[ok], uv[keep], vpanel[keep], fpanel[ok],
                    merged_label, np.zeros((0, 2), dtype=np.int64), merged=True,
