@@ -19,6 +19,8 @@ COMMANDS = {
     "encode": "codec",
     "decode": "codec",
     "roundtrip": "codec",
+    "repair": "repair",
+    "check": "check",
     "grammar": "grammar",
     "eval": "eval",
     "edit": "edit",

@@ -277,8 +277,9 @@ def read_document(doc: Any, may_have_bools: bool = True, recover: bool = False) 
     Returns a garment whenever the structure allows one (possibly with consistency errors,
     for the analysis and repair passes); None when it does not. With `recover` (what
     `gslc repair` reads with), unreadable panels and stitches are left out and missing or
-    invalid meta fields, rotations and curves take defaults, each listed in `recovered`; the
-    diagnostics are the same as without it."""
+    invalid meta fields, rotations and curves take defaults, each listed in `recovered`, and a
+    curve whose samples agree among themselves but not with its params is refitted to them.
+    The diagnostics are those of a plain read plus those of the parts a plain read stops before."""
     r = _Reader(may_have_bools, recover)
     root = r.obj(doc, (), "the document")
     if root is None:
@@ -508,6 +509,14 @@ def _read_edge(r: _Reader, v, path, what, p0, p1, meta: Meta):
         if dev > 2 * tol:
             r.err("GSL208", f"{what}: samples are up to {dev * 10:.2f} mm off the curve its params give",
                   path + ("samples",), help="`gslc fmt` recomputes the samples from the params")
+            if r.recover:  # samples that agree among themselves outvote a corrupt parameter
+                with np.errstate(all="ignore"):
+                    fit = geometry.fit_from_samples(kind, p0, p1, samples_cm, label)
+                    fit_dev = float(np.abs(geometry.samples(fit, p0, p1, meta.samples) - samples_cm).max())
+                if fit_dev <= 2 * tol:
+                    r.left_out("GSL608", f"{what}: its samples lie on one {kind} curve, its params give another",
+                               path + ("params",), f"params = [{', '.join(edge_params(fit))}], fitted to the samples")
+                    return fit
     return edge
 
 

@@ -2,7 +2,12 @@
 `Garment -> (Garment, list[Diagnostic])` in a module of its own.
 
 Analysis passes return the garment unchanged and only diagnose; repair passes return a new
-garment and say what they changed (diagnostics with a `fix`)."""
+garment and say what they changed (diagnostics with a `fix`). The registry runs repairs first,
+in an order where each sees the work of the ones before (numbers in range before geometry is
+measured, bad stitches gone before edges are renumbered, broken panels gone before the
+garment's axis is taken), then the analyses, which report what is left. docs/passes.md
+describes each pass and its thresholds.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -24,7 +29,23 @@ class Pass:
 
 # The ordered registry (filled by the pass modules listed in _MODULES).
 REGISTRY: list[Pass] = []
-_MODULES: list[str] = []
+_MODULES: list[str] = [
+    # repair (change, and say what changed)
+    "clamp_outliers",
+    "drop_invalid_stitches",
+    "snap_vertices",
+    "merge_short_edges",
+    "drop_invalid_panels",
+    "fix_orientation",
+    # analysis (diagnose, never change)
+    "panel_geometry",
+    "curve_params",
+    "loop_orientation",
+    "stitch_refs",
+    "stitch_geometry",
+    "connectivity",
+]
+MAX_REPAIR_ROUNDS = 4  # a round's changes can expose more (e.g. a snapped vertex leaves a short edge)
 
 
 def _load():
@@ -36,7 +57,9 @@ def _load():
     return REGISTRY
 
 
-def select(names: list[str] | None = None, kind: str | None = None) -> list[Pass]:
+def select(names: list[str] | None = None, kind: str | None = None, repair: bool = True) -> list[Pass]:
+    """Passes in registry order: those named (all by default), of one kind if given, without
+    the repair passes when `repair` is false. An unknown name raises KeyError."""
     passes = _load()
     if names is not None:
         known = {p.name for p in passes}
@@ -44,7 +67,7 @@ def select(names: list[str] | None = None, kind: str | None = None) -> list[Pass
         if unknown:
             raise KeyError(", ".join(unknown))
         passes = [p for p in passes if p.name in names]
-    return [p for p in passes if kind is None or p.kind == kind]
+    return [p for p in passes if (kind is None or p.kind == kind) and (repair or p.kind != "repair")]
 
 
 def run_passes(g: Garment, passes: list[Pass]) -> tuple[Garment, list[Diagnostic]]:
@@ -57,3 +80,21 @@ def run_passes(g: Garment, passes: list[Pass]) -> tuple[Garment, list[Diagnostic
 
 def run_analysis(g: Garment, names: list[str] | None = None) -> list[Diagnostic]:
     return run_passes(g, select(names, "analysis"))[1]
+
+
+def repair(g: Garment, names: list[str] | None = None) -> tuple[Garment, list[Diagnostic]]:
+    """Run the (selected) repair passes until none changes anything, quantizing after each
+    round so that the result is exactly what its canonical text holds; returns the repaired
+    canonical garment and every change made. A garment no pass changes comes back as
+    `quantize(g)` (itself, for a garment read from text)."""
+    from ..quantize import quantize
+
+    passes = select(names, "repair")
+    changes: list[Diagnostic] = []
+    for _ in range(MAX_REPAIR_ROUNDS):
+        g, d = run_passes(g, passes)
+        g = quantize(g)  # after the passes, so that the first round sees (and reports on) g as given
+        changes.extend(d)
+        if not d:
+            break
+    return g, changes

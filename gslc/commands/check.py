@@ -1,0 +1,107 @@
+"""`gslc check`: are GSL documents simulator-ready, as given (--strict) or after repair?
+
+Both rates are printed, with the diagnostic codes that block readiness (files affected) and the
+repairs applied, in the manner of the PatternGSL paper's validity table."""
+from __future__ import annotations
+
+import json
+import sys
+from collections import Counter
+
+from ..diagnostics import CODES
+from ..parse import read_file
+from ..repair import lowering_available, readiness
+from ._common import Progress, expand_inputs
+from .repair import GSL_PATTERNS, add_pass_arguments, selected_passes
+
+HELP = {"check": "simulator-readiness of GSL documents: after repair, or as given with --strict"}
+
+
+def add_arguments(name, p):
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="GSL documents or folders of *.gsl.json")
+    p.add_argument("--strict", action="store_true",
+                   help="judge the documents as given (exit 1 unless all are ready with no repair)")
+    p.add_argument("--no-lower", action="store_true", help="do not lower to a mesh (faster; lowering not judged)")
+    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
+    add_pass_arguments(p)
+
+
+def summarize(results, lowered: bool) -> dict:
+    """Rates and per-code file counts of a list of Readiness results."""
+    n = len(results)
+    strict = Counter(c for r in results for c in sorted({d.code for d in r.strict_blockers}))
+    repaired = Counter(c for r in results for c in sorted({d.code for d in r.repaired_blockers}))
+    fixes = Counter(c for r in results for c in sorted({d.code for d in r.changes}))
+    return {
+        "files": n,
+        "strict_ready": sum(r.strict_ready for r in results),
+        "repaired_ready": sum(r.repaired_ready for r in results),
+        "lowering_checked": lowered,
+        "strict_blockers": dict(sorted(strict.items())),
+        "repaired_blockers": dict(sorted(repaired.items())),
+        "repairs": dict(sorted(fixes.items())),
+    }
+
+
+def _pct(k: int, n: int) -> str:
+    return f"{100 * k / n:6.2f}%" if n else "     -"
+
+
+def format_summary(s: dict) -> str:
+    n = s["files"]
+    lines = [f"{n} file(s); lowering {'checked (gslc.lower, 1 cm)' if s['lowering_checked'] else 'not checked'}",
+             f"  simulator-ready, no repair (strict): {s['strict_ready']:>6}/{n}  {_pct(s['strict_ready'], n)}",
+             f"  simulator-ready after repair:        {s['repaired_ready']:>6}/{n}  {_pct(s['repaired_ready'], n)}"]
+    codes = sorted(set(s["strict_blockers"]) | set(s["repaired_blockers"]))
+    if codes:
+        lines += ["", f"  {'blocking code':<52} {'strict':>8} {'repaired':>9}   (files)"]
+        for c in codes:
+            title = f"{c} {CODES[c].title}" if c in CODES else c
+            lines.append(f"  {title[:52]:<52} {s['strict_blockers'].get(c, 0):>8} {s['repaired_blockers'].get(c, 0):>9}")
+    if s["repairs"]:
+        lines += ["", f"  {'repair applied':<52} {'files':>8}"]
+        for c, k in s["repairs"].items():
+            lines.append(f"  {(c + ' ' + CODES[c].title)[:52]:<52} {k:>8}")
+    return "\n".join(lines) + "\n"
+
+
+def run(name, args) -> int:
+    names, problem = selected_passes("gslc check", args)
+    if problem:
+        print(problem, file=sys.stderr)
+        return 2
+    files, problems = expand_inputs(args.inputs, GSL_PATTERNS)
+    for pr in problems:
+        print(f"gslc check: {pr}", file=sys.stderr)
+    if problems:
+        return 2
+    lower = not args.no_lower and lowering_available()
+    results, io_error = [], False
+    progress = Progress(len(files), "check")
+    for f in files:
+        parsed = read_file(f)
+        io_error |= any(d.code == "GSL006" for d in parsed.diagnostics)
+        r = readiness(parsed, names, lower=lower, repair=not args.no_repair)
+        results.append(r)
+        progress.step(f.name)
+        blockers = r.strict_blockers if args.strict else r.repaired_blockers
+        if blockers and not args.quiet and args.format == "text":
+            progress.close()
+            codes = ", ".join(sorted({d.code for d in blockers}))
+            print(f"{f}: not simulator-ready{' as given' if args.strict else ' after repair'}: {codes}"
+                  f" — {blockers[0].message}")
+    progress.close()
+    summary = summarize(results, lower)
+    if args.format == "json":
+        summary["per_file"] = [{"file": r.filename, "strict_ready": r.strict_ready, "repaired_ready": r.repaired_ready,
+                                "strict_blockers": sorted({d.code for d in r.strict_blockers}),
+                                "repaired_blockers": sorted({d.code for d in r.repaired_blockers}),
+                                "repairs": sorted({d.code for d in r.changes})} for r in results]
+        print(json.dumps(summary, indent=1))
+    else:
+        sys.stdout.write(format_summary(summary))
+    if io_error:
+        return 2
+    ready = summary["strict_ready"] if args.strict else summary["repaired_ready"]
+    return 0 if ready == len(results) else 1

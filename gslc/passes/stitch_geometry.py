@@ -1,0 +1,78 @@
+"""Analysis: each stitch is plausible in its geometry: edge lengths, how the two edges pair up
+in 3D, and front/back seams staying on one side of the body.
+
+Thresholds are set beyond what the 4538 stitches of the shared GarmentCode data reach, so that
+real garments come out clean and only corrupted stitches are reported."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..diagnostics import Diagnostic, make
+from ..ir import Garment, Stitch
+from . import Pass
+from ._shared import edge_length, garment_axis, is_well_formed, ref_name, stitch_refs_ok, to_world
+
+LENGTH_RATIO = 3.0  # gathers in the shared data reach 2.81
+FLIP_RATIO = 1.5  # the shared data's worst pairing is 1.12 times the other
+MIDPLANE_MARGIN_CM = 2.0  # front/back seams of the shared data stay on one side, or on the mid-plane
+
+
+def ends_3d(g: Garment, s: Stitch) -> tuple[np.ndarray, np.ndarray]:
+    """(2, 3) start and end of each stitched edge, placed in 3D."""
+    out = []
+    for r in (s.a, s.b):
+        p = g.panel(r.panel)
+        out.append(to_world(p, np.array(p.edge_endpoints(r.edge))))
+    return out[0], out[1]
+
+
+def pairing_ratio(g: Garment, s: Stitch) -> float:
+    """Summed 3D distance of the ends the stitch pairs, over that of the other pairing
+    (> 1: the other way round fits better). Default pairing: a's end meets b's start."""
+    a, b = ends_3d(g, s)
+    crossed = np.linalg.norm(a[1] - b[0]) + np.linalg.norm(a[0] - b[1])
+    straight = np.linalg.norm(a[0] - b[0]) + np.linalg.norm(a[1] - b[1])
+    used, other = (straight, crossed) if s.right_wrong else (crossed, straight)
+    return float(used / other) if other > 0 else (1.0 if used == 0 else float("inf"))
+
+
+def length_ratio(g: Garment, s: Stitch) -> float:
+    la = edge_length(g.panel(s.a.panel), s.a.edge)
+    lb = edge_length(g.panel(s.b.panel), s.b.edge)
+    lo, hi = sorted((la, lb))
+    return hi / lo if lo > 0 else float("inf")
+
+
+def checkable(g: Garment, s: Stitch) -> bool:
+    return stitch_refs_ok(g, s) and s.a != s.b and all(is_well_formed(g.panel(r.panel)) for r in (s.a, s.b))
+
+
+def run(g: Garment) -> tuple[Garment, list[Diagnostic]]:
+    diags = []
+    axis = garment_axis(g)
+    for k, s in enumerate(g.stitches):
+        if not checkable(g, s):
+            continue
+        path, what = ("stitches", k), f"stitch {k + 1} ({ref_name(s.a)} with {ref_name(s.b)})"
+        ratio = length_ratio(g, s)
+        if ratio > LENGTH_RATIO:
+            la, lb = (edge_length(g.panel(r.panel), r.edge) for r in (s.a, s.b))
+            diags.append(make("GSL501", f"{what}: the edges are {la:.2f} and {lb:.2f} cm long, ratio {ratio:.2f} "
+                                        f"(tolerance {LENGTH_RATIO:g})", path))
+        flip = pairing_ratio(g, s)
+        if flip > FLIP_RATIO:
+            diags.append(make("GSL504", f"{what}: pairing the ends the other way round is {flip:.2f} times closer "
+                                        f"in 3D (right_wrong = {int(s.right_wrong)})", path + ("right_wrong",)))
+        pa, pb = g.panel(s.a.panel), g.panel(s.b.panel)
+        if axis is not None and pa.side != pb.side:
+            a, b = ends_3d(g, s)
+            xa, xb = a[:, 0].mean() - axis[0], b[:, 0].mean() - axis[0]
+            if min(abs(xa), abs(xb)) > MIDPLANE_MARGIN_CM and xa * xb < 0:
+                diags.append(make("GSL503", f"{what} joins the {pa.side} and the {pb.side} across the body: "
+                                            f"its edges lie {xa:+.1f} and {xb:+.1f} cm from the mid-plane", path))
+    return g, diags
+
+
+PASS = Pass("stitch_geometry", "analysis", run,
+            "stitched edge lengths agree within a factor 3, each stitch pairs its ends the way that fits "
+            "in 3D, front/back seams do not cross the body")
