@@ -13,10 +13,10 @@ import re
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from . import geometry
 from .ir import Arc, Cubic, EdgeRef, Garment, Line, Panel, Placement, Quadratic
+from .lower.place import place
 
 
 class EditError(ValueError):
@@ -47,9 +47,7 @@ def select_panels(g: Garment, selector: str | None) -> list[str]:
 
 
 def _world(p: Panel, pts2d: np.ndarray) -> np.ndarray:
-    R = Rotation.from_euler("XYZ", p.placement.rotation, degrees=True).as_matrix()
-    pts = np.column_stack([pts2d, np.zeros(len(pts2d))])
-    return pts @ R.T + np.asarray(p.placement.translation)
+    return place(pts2d, p.placement)
 
 
 def _centroid2d(p: Panel) -> np.ndarray:
