@@ -41,21 +41,25 @@ class _Lexer:
     """One state of Lark's contextual lexer: its compiled scanner, and a test whether a text can
     still grow into one of the state's terminals (their prefix patterns in one regex)."""
 
-    __slots__ = ("mres", "callback", "names", "viable")
+    __slots__ = ("mres", "match", "callback", "names", "_grows")
 
     def __init__(self, basic, prefix_of: dict):
         self.mres = basic.scanner._mres
+        # Lark splits a scanner only past Python's group limit: one regex here
+        self.match = self.mres[0].match if len(self.mres) == 1 else self._match_any
         self.callback = basic.callback
         self.names = frozenset(t.name for t in basic.terminals)
-        either = re.compile("|".join(f"(?:{prefix_of[t.name]})" for t in basic.terminals), re.DOTALL)
-        self.viable = lambda s, _fullmatch=either.fullmatch: _fullmatch(s) is not None
+        self._grows = re.compile("|".join(f"(?:{prefix_of[t.name]})" for t in basic.terminals), re.DOTALL).fullmatch
 
-    def match(self, text: str, pos: int):
+    def _match_any(self, text: str, pos: int):
         for mre in self.mres:
             m = mre.match(text, pos)
             if m:
                 return m
         return None
+
+    def viable(self, s: str) -> bool:
+        return self._grows(s) is not None
 
 
 @functools.lru_cache(maxsize=None)

@@ -308,3 +308,13 @@ def test_lint_stream_exit_codes(examples, tmp_path, monkeypatch, capsys):
     assert run([str(tmp_path / "missing.gsl.json")])[0] == 2
     rc, out = run(["-"], examples[0][:100].encode() + b"\xff\xfe")
     assert rc == 1 and "GSL003" in out
+
+
+def test_the_constrained_decoding_example_writes_a_valid_document():
+    import runpy
+
+    example = runpy.run_path(str(ROOT / "examples" / "constrained_decoding.py"))
+    result, steps, rollbacks = example["generate"](0)
+    assert result.ok and result.garment is not None
+    meta = json.loads(result.text)["meta"]
+    assert len(result.garment.panels) == meta["panel_count"] == 2 and len(result.garment.stitches) == 1
