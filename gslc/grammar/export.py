@@ -257,7 +257,7 @@ def _hex_escape(cp: int) -> str:
 class _RegexPrinter:
     """Python / Rust regex syntax (what llguidance, outlines and Python's `re` all read)."""
 
-    META = set(".^$*+?()[]{}|\\/")
+    META = set(".^$*+?()[]{}|\\")
     CLASS_META = set("\\]^-[")
 
     def char(self, cp: int) -> str:
@@ -494,19 +494,24 @@ def tighten(g: Grammar, samples: int | None = None, max_panels: int | None = Non
 
 # ------------------------------------------------------------------------------ printers
 
+def _refs(node):
+    """Names referenced in a tree, in order."""
+    if isinstance(node, Ref):
+        yield node.name
+    for child in (node.items if isinstance(node, Seq) else node.options if isinstance(node, Alt)
+                  else (node.item,) if isinstance(node, Rep) else ()):
+        yield from _refs(child)
+
+
 def _reachable(g: Grammar, roots) -> tuple[list[str], list[str]]:
-    seen, order, stack = set(), [], list(roots)
+    """The rules and the terminals used from the roots, each in source order."""
+    seen, stack = set(), list(roots)
     while stack:
         name = stack.pop()
-        if name in seen:
-            continue
-        seen.add(name)
-        order.append(name)
-        body = g.rules.get(name, g.terminals.get(name))
-        refs = []
-        _map(body, lambda n: refs.append(n.name) or n if isinstance(n, Ref) else n)
-        stack.extend(reversed(refs))
-    return ([n for n in g.rules if n in seen], [n for n in g.terminals if n in seen])
+        if name not in seen:
+            seen.add(name)
+            stack.extend(_refs(g.rules.get(name, g.terminals.get(name))))
+    return [n for n in g.rules if n in seen], [n for n in g.terminals if n in seen]
 
 
 def _check_whitespace(g: Grammar, whitespace: str) -> None:
@@ -675,8 +680,8 @@ def to_regex(g: Grammar, whitespace: str = "json") -> str:
             return n
         return _map(node, fn)
 
-    body = rule(g.start)
-    return body + ("" if sep else "\n?")
+    tail = "" if sep else p.fmt(Rep(Lit("\n"), 0, 1))  # the compact layout's final newline
+    return rule(g.start) + tail
 
 
 # ------------------------------------------------------------------------------ JSON Schema
@@ -717,6 +722,8 @@ class _SchemaBuilder:
         if isinstance(node, Lit):
             return {"const": json.loads(node.text)}
         if isinstance(node, Alt):
+            if all(isinstance(o, Lit) for o in node.options):
+                return {"enum": [json.loads(o.text) for o in node.options]}
             return {"anyOf": [self.value(o) for o in node.options]}
         if isinstance(node, Seq) and node.items[0] == Lit("{") and node.items[-1] == Lit("}"):
             return self.object(node.items[1:-1])
