@@ -26,6 +26,7 @@ COMMANDS = {
     "edit": "edit",
     "conformance": "conformance",
     "lower": "lower",
+    "render": "render",
 }
 
 EXIT_OK, EXIT_DIAGNOSTICS, EXIT_USAGE = 0, 1, 2

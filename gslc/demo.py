@@ -47,9 +47,26 @@ def main(argv: list[str]) -> int:
     return 0
 
 
+def _render_stage(g, out: Path, name: str) -> list[tuple[str, Path]]:
+    """Pictures: the 2D pattern sheet (SVG and PNG from one figure) and the box mesh from the
+    front and the back (PNG)."""
+    from .lower import lower
+    from .render import render_mesh, render_pattern
+
+    t = time.perf_counter()
+    sheet = render_pattern(g, [out / f"{name}_pattern.svg", out / f"{name}_pattern.png"], title=name)
+    t_sheet = time.perf_counter() - t
+    t = time.perf_counter()
+    box = render_mesh(lower(g), out / f"{name}_boxmesh.png", title=f"{name}: box mesh")
+    print(f"render pattern sheet at 1:{sheet.scale} ({t_sheet * 1e3:.0f} ms), "
+          f"box mesh front and back ({(time.perf_counter() - t) * 1e3:.0f} ms)")
+    return [("pattern sheet (SVG)", sheet.paths[0]), ("pattern sheet (PNG)", sheet.paths[1]),
+            ("box mesh, front and back (PNG)", box.paths[0])]
+
+
 def _stages():
     """Later pipeline stages, in order (each returns [(description, path)])."""
-    return []
+    return [_render_stage]
 
 
 if __name__ == "__main__":
