@@ -267,9 +267,11 @@ class StreamValidator:
 
     def _char_error(self, buf: str, pos: int, base: int, lexer: _Lexer) -> None:
         tail = buf[pos:]
-        k = len(tail)
-        while k > 0 and not lexer.viable(tail[:k]):  # the longest prefix that can still grow
-            k -= 1
+        lo, hi = 0, len(tail)  # the longest prefix that can still grow: viable prefixes are
+        while lo < hi:         # closed under shortening, so bisect on the length
+            mid = (lo + hi + 1) // 2
+            lo, hi = (mid, hi) if lexer.viable(tail[:mid]) else (lo, mid - 1)
+        k = lo
         expected = self._ip.accepts()
         what = f"unexpected character {tail[k:k + 1]!r}" if k == 0 else f"unexpected {tail[:k + 1]!r}"
         d = make("GSL001", f"{what}; expected {_describe_terminals(expected, self._lk)}", ())
