@@ -156,7 +156,7 @@ def structural(text: str, rng: random.Random) -> str:
     long strings, unicode — on the parsed document, re-serialized with random layout."""
     try:
         doc = json.loads(text)
-    except ValueError:
+    except (ValueError, RecursionError):  # no longer JSON (or nested past json's recursion limit)
         return text
     parent, key = _walk(doc, rng)
     if parent is None:
