@@ -39,11 +39,16 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_USAGE)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(chosen: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser. With `chosen`, only that command's module is imported (the others
+    are registered by name): start-up stays fast whatever heavy libraries other commands need."""
     parser = _Parser(prog="gslc", description="Compiler-style toolchain for PatternGSL sewing patterns.")
     parser.add_argument("--version", action="version", version=f"gslc {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, module in COMMANDS.items():
+        if chosen is not None and name != chosen:
+            sub.add_parser(name)
+            continue
         mod = importlib.import_module(f"gslc.commands.{module}")
         p = sub.add_parser(name, help=mod.HELP[name], description=mod.HELP[name])
         mod.add_arguments(name, p)
@@ -52,7 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else argv
+    chosen = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(chosen if chosen in COMMANDS else None)
     args = parser.parse_args(argv)
     if not args.command:
         parser.print_help(sys.stderr)
