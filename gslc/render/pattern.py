@@ -156,6 +156,7 @@ class _Sizes:
     """Lengths on the sheet (fabric cm) of things measured in points, at one drawing scale."""
 
     scale: int
+    edges: bool  # edge indices are drawn inside the panels
 
     def pt(self, points: float) -> float:
         return points * PT_CM * self.scale
@@ -171,6 +172,10 @@ class _Sizes:
     @property
     def margin(self) -> float:
         return self.pt(14)
+
+    @property
+    def caption_clearance(self) -> float:  # from a caption inside a panel to its outline
+        return self.pt(1.9 * SMALL_PT if self.edges else 0.4 * NAME_PT)
 
 
 @dataclass(eq=False)
@@ -195,7 +200,7 @@ class _Slot:
 
 def _slot(shape: _Shape, sz: _Sizes) -> _Slot:
     name_w, name_h = sz.text_w(shape.caption, NAME_PT), sz.pt(NAME_PT * 1.3)
-    inside = _caption_spot(shape, name_w, name_h, sz.pt(1.9 * SMALL_PT))  # clear of the edge indices
+    inside = _caption_spot(shape, name_w, name_h, sz.caption_clearance)
     w = max(float(shape.hi[0] - shape.lo[0]) + 2 * sz.pad, name_w + sz.pad)
     h = float(shape.hi[1] - shape.lo[1]) + 2 * sz.pad + (0.0 if inside is not None else name_h)
     return _Slot(shape, w, h, sz.pad, inside)
@@ -218,9 +223,14 @@ class _Group:
             s.y += dy
 
 
-def _group(side: str, shapes: list[_Shape], sz: _Sizes) -> _Group:
-    slots = [_slot(s, sz) for s in sorted(shapes, key=lambda s: (-s.world_cy, s.world_x, s.index))]
-    max_w = max(max(s.w for s in slots), 1.5 * math.sqrt(sum(s.w * s.h for s in slots)))
+def _row_width(slots: list[_Slot]) -> float:
+    """How wide a group's rows may grow: its widest slot, or 1.8 × the side of a square of
+    the slots' total area."""
+    return max(max(s.w for s in slots), 1.8 * math.sqrt(sum(s.w * s.h for s in slots)))
+
+
+def _group(side: str, slots: list[_Slot], max_w: float) -> _Group:
+    slots = sorted(slots, key=lambda s: (-s.shape.world_cy, s.shape.world_x, s.shape.index))
     rows: list[list[_Slot]] = []
     for s in slots:
         if rows:
@@ -278,8 +288,10 @@ def _footer_lines(items: list[tuple[str, str]], width_cm: float, sz: _Sizes) -> 
 
 def _sheet(shapes: list[_Shape], sz: _Sizes, title: str | None, notes: list[tuple[str, str]]) -> _Sheet:
     head = sz.pt(HEAD_PT * 1.8)  # a group's title line
-    groups = [_group(side, [s for s in shapes if s.panel.side == side], sz)
-              for side in ("front", "back") if any(s.panel.side == side for s in shapes)]
+    by_side = {side: [_slot(s, sz) for s in shapes if s.panel.side == side] for side in ("front", "back")}
+    by_side = {side: slots for side, slots in by_side.items() if slots}
+    max_w = max((_row_width(slots) for slots in by_side.values()), default=0.0)  # the same for both groups
+    groups = [_group(side, slots, max_w) for side, slots in by_side.items()]
     gap = sz.pt(24)
     side_by_side = (sum(g.w for g in groups) + gap * (len(groups) - 1), max((g.h + head for g in groups), default=0))
     stacked = (max((g.w for g in groups), default=0), sum(g.h + head for g in groups) + gap * (len(groups) - 1))
@@ -524,7 +536,7 @@ def _plan(garment: Garment, diagnostics: list[Diagnostic], edges: bool, samples:
     notes = [(summary, OUTLINE)] + listed + [
         (f"panel {i + 1} {garment.panels[i].name!r} is not drawn: {why}", OUTLINE) for i, why in undrawn.items()]
     for scale in SCALES:
-        sheet = _sheet(shapes, _Sizes(scale), title, notes)
+        sheet = _sheet(shapes, _Sizes(scale, edges), title, notes)
         if max(sheet.w, sheet.h) / scale / 2.54 <= MAX_SHEET_IN:
             break
     layout = SheetLayout(sheet.sizes.scale, (sheet.w, sheet.h), {i: s.offset for i, s in sheet.slots.items()},
