@@ -12,6 +12,7 @@ triangles.
 """
 from __future__ import annotations
 
+import multiprocessing
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -31,6 +32,7 @@ _REWRITTEN = {
     "GSL207": "side set from t_z",
 }
 DEGENERATE_HEIGHT = 1e-3  # a triangle whose height is below this fraction of its longest side
+LOWERING_TIMEOUT_S = 120
 
 
 @dataclass
@@ -95,9 +97,13 @@ def lowering_available() -> bool:
     return True
 
 
-def lowering_errors(g: Garment) -> list[Diagnostic]:
+def lowering_errors(g: Garment, isolate: bool = False) -> list[Diagnostic]:
     """Errors of lowering the garment: the lowering's own (LoweringError), an exception, or
-    degenerate triangles (GSL412). Empty when `gslc.lower` is not importable."""
+    degenerate triangles (GSL412). Empty when `gslc.lower` is not importable. `isolate` lowers
+    in a child process, for outlines that cross themselves (GSL411): the triangulator is C code
+    that can crash the process on such input."""
+    if isolate and "fork" in multiprocessing.get_all_start_methods():
+        return _lowering_errors_in_child(g)
     try:
         from .lower import LoweringError, lower
     except ImportError:
@@ -115,6 +121,38 @@ def lowering_errors(g: Garment) -> list[Diagnostic]:
     names = sorted({mesh.panel_names[k] for k in mesh.face_panel[bad]})
     return [make("GSL412", f"{len(bad)} degenerate triangle{'s' if len(bad) > 1 else ''} in the lowered mesh "
                            f"(panels {', '.join(repr(n) for n in names)})", ())]
+
+
+def _send_lowering_errors(g: Garment, conn) -> None:
+    import faulthandler
+
+    faulthandler.disable()  # a crash here is expected and reported by the parent (GSL412)
+    conn.send(lowering_errors(g))
+    conn.close()
+
+
+def _lowering_errors_in_child(g: Garment) -> list[Diagnostic]:
+    ctx = multiprocessing.get_context("fork")
+    receive, send = ctx.Pipe(duplex=False)
+    child = ctx.Process(target=_send_lowering_errors, args=(g, send), daemon=True)
+    child.start()
+    send.close()
+    try:
+        result = receive.recv() if receive.poll(LOWERING_TIMEOUT_S) else None
+    except EOFError:  # the child died before answering
+        result = None
+    child.join(5)
+    if child.is_alive():
+        child.kill()
+        child.join()
+    if result is not None:
+        return result
+    code = child.exitcode
+    if code is None:
+        why = f"lowering did not finish within {LOWERING_TIMEOUT_S} s"
+    else:
+        why = f"lowering crashed (signal {-code})" if code < 0 else f"lowering exited with code {code}"
+    return [make("GSL412", why, ())]
 
 
 def degenerate_faces(faces: np.ndarray, face_rest: np.ndarray) -> np.ndarray:
@@ -151,13 +189,17 @@ def _errors(diags) -> list[Diagnostic]:
     return [d for d in diags if d.severity is Severity.ERROR]
 
 
+def _blockers(g: Garment, analysis: list[Diagnostic], lower: bool) -> list[Diagnostic]:
+    errors = _errors(analysis)
+    if not errors and lower:
+        errors = lowering_errors(g, isolate=any(d.code == "GSL411" for d in analysis))
+    return errors
+
+
 def strict_blockers(parsed: ParseResult, passes: list[str] | None = None, lower: bool = True) -> list[Diagnostic]:
     if parsed.garment is None or has_errors(parsed.diagnostics):
-        return _errors(parsed.diagnostics) or [make("GSL101", "no garment could be read", ())]
-    errors = _errors(pass_manager.run_analysis(parsed.garment, passes))
-    if not errors and lower:
-        errors = lowering_errors(parsed.garment)
-    return errors
+        return _errors(parsed.diagnostics)
+    return _blockers(parsed.garment, pass_manager.run_analysis(parsed.garment, passes), lower)
 
 
 def readiness(parsed: ParseResult, passes: list[str] | None = None, lower: bool = True,
@@ -168,10 +210,5 @@ def readiness(parsed: ParseResult, passes: list[str] | None = None, lower: bool 
     if not repair or not strict:
         return Readiness(parsed.filename, strict, strict, [])
     result = repair_parsed(parsed, passes)
-    if result.garment is None:
-        blockers = strict
-    else:
-        blockers = _errors(result.remaining)
-        if not blockers and lower:
-            blockers = lowering_errors(result.garment)
+    blockers = strict if result.garment is None else _blockers(result.garment, result.remaining, lower)
     return Readiness(parsed.filename, strict, blockers, result.changes)

@@ -59,7 +59,7 @@ def test_registry_lists_every_pass_module_once_in_order():
     modules = {f.stem for f in here.glob("*.py") if not f.stem.startswith("_")}
     assert modules == set(_MODULES), "each pass module is registered, and only pass modules"
     assert select(["stitch_refs", "panel_geometry"]) == [p for p in REGISTRY if p.name in ("panel_geometry", "stitch_refs")]
-    assert all(p.kind == "analysis" for p in select(repair=False))
+    assert all(p.kind == "analysis" for p in select(include_repair=False))
     with pytest.raises(KeyError):
         select(["no_such_pass"])
 
@@ -281,3 +281,46 @@ def test_every_code_a_pass_reports_is_registered(garment):
     weird = with_panel(garment, 0, replace(p, vertices=p.vertices[[0, 2, 1] + list(range(3, len(p.vertices)))]))
     for d in run_analysis(weird) + run_analysis(Garment(())):
         assert d.code in CODES and d.severity is CODES[d.code].severity
+
+
+def test_no_ir_garment_makes_a_pass_raise(garments):
+    """Passes take any IR a program can build: NaN, huge numbers, empty and one-vertex panels,
+    impossible curves, stitches to nowhere."""
+    import random
+    import warnings
+
+    from gslc.passes import repair
+
+    rng = random.Random(5)
+    numbers = [0.0, -1.0, 1e-12, 1e13, 1e300, math.nan, math.inf, -math.inf, 0.5, 3.0]
+    edges = [Line(), Quadratic((rng.choice(numbers), 0.2)), Cubic((0.3, rng.choice(numbers)), (0.7, 0.1)),
+             Arc(rng.choice(numbers), False, True), Arc(0.3, True, False)]
+    for _ in range(120):
+        name, g = rng.choice(garments[:40])
+        panels, stitches = list(g.panels), list(g.stitches)
+        for _ in range(rng.randint(1, 4)):
+            i = rng.randrange(len(panels))
+            p, r, v = panels[i], rng.random(), panels[i].vertices.copy()
+            if r < 0.25:
+                v[rng.randrange(len(v))] = rng.choice(numbers)
+                p = replace(p, vertices=v)
+            elif r < 0.35:
+                p = replace(p, vertices=v[:1].repeat(len(v), axis=0))
+            elif r < 0.45:
+                p = replace(p, vertices=v[:rng.randint(0, 2)], edges=p.edges[:rng.randint(0, 2)])
+            elif r < 0.7 and p.edges:
+                k = rng.randrange(len(p.edges))
+                p = replace(p, edges=p.edges[:k] + (rng.choice(edges),) + p.edges[k + 1:])
+            elif r < 0.8:
+                p = replace(p, placement=replace(p.placement, rotation=(rng.choice(numbers), 0.0, 0.0)))
+            else:
+                stitches.append(Stitch(EdgeRef(rng.choice(panels).name, rng.randint(-2, 30)),
+                                       EdgeRef(rng.choice(panels).name, rng.randint(-2, 30))))
+            panels[i] = p
+        h = Garment(tuple(panels), tuple(stitches), g.meta)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            assert all(d.code in CODES for d in run_analysis(h))
+            fixed, changes = repair(h)
+            assert all(d.code.startswith("GSL6") and d.fix for d in changes)
+            assert repair(fixed) == (fixed, [])

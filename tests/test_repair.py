@@ -454,3 +454,14 @@ def test_no_input_raises(texts):
         if k % 10 == 0:
             r = readiness(parsed, lower=k % 30 == 0)
             assert r.repaired_ready or r.repaired_blockers
+
+
+def test_a_crashing_lowering_is_reported_not_fatal(garment, monkeypatch):
+    import os
+    import signal
+
+    import gslc.repair as readiness_module
+
+    monkeypatch.setattr(readiness_module, "lowering_errors", lambda g, isolate=False: os.kill(os.getpid(), signal.SIGSEGV))
+    d = readiness_module._lowering_errors_in_child(garment)
+    assert [x.code for x in d] == ["GSL412"] and "signal 11" in d[0].message

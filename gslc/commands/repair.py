@@ -25,7 +25,7 @@ def selected_passes(prog: str, args) -> tuple[list[str] | None, str | None]:
 
     names = args.passes.split(",") if args.passes else None
     try:
-        chosen = select(names, repair=not args.no_repair)
+        chosen = select(names, include_repair=not args.no_repair)
     except KeyError as e:
         known = ", ".join(p.name for p in select())
         return None, f"{prog}: unknown pass {e} (passes: {known})"

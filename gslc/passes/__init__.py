@@ -45,7 +45,7 @@ _MODULES: list[str] = [
     "stitch_geometry",
     "connectivity",
 ]
-MAX_REPAIR_ROUNDS = 4  # a round's changes can expose more (e.g. a snapped vertex leaves a short edge)
+MAX_REPAIR_ROUNDS = 5  # a round's changes (or rounding them) can expose more, e.g. a merge leaves a short edge
 
 
 def _load():
@@ -57,9 +57,9 @@ def _load():
     return REGISTRY
 
 
-def select(names: list[str] | None = None, kind: str | None = None, repair: bool = True) -> list[Pass]:
+def select(names: list[str] | None = None, kind: str | None = None, include_repair: bool = True) -> list[Pass]:
     """Passes in registry order: those named (all by default), of one kind if given, without
-    the repair passes when `repair` is false. An unknown name raises KeyError."""
+    the repair passes when `include_repair` is false. An unknown name raises KeyError."""
     passes = _load()
     if names is not None:
         known = {p.name for p in passes}
@@ -67,7 +67,7 @@ def select(names: list[str] | None = None, kind: str | None = None, repair: bool
         if unknown:
             raise KeyError(", ".join(unknown))
         passes = [p for p in passes if p.name in names]
-    return [p for p in passes if (kind is None or p.kind == kind) and (repair or p.kind != "repair")]
+    return [p for p in passes if (kind is None or p.kind == kind) and (include_repair or p.kind != "repair")]
 
 
 def run_passes(g: Garment, passes: list[Pass]) -> tuple[Garment, list[Diagnostic]]:
@@ -92,9 +92,10 @@ def repair(g: Garment, names: list[str] | None = None) -> tuple[Garment, list[Di
     passes = select(names, "repair")
     changes: list[Diagnostic] = []
     for _ in range(MAX_REPAIR_ROUNDS):
-        g, d = run_passes(g, passes)
-        g = quantize(g)  # after the passes, so that the first round sees (and reports on) g as given
+        fixed, d = run_passes(g, passes)
         changes.extend(d)
-        if not d:
+        q = quantize(fixed)  # after the passes, so that the first round sees (and reports on) g as given
+        if not d and q == g:  # nothing to change in what the text holds: a fixed point
             break
-    return g, changes
+        g = q
+    return q, changes

@@ -39,12 +39,16 @@ def edge_params(edge) -> list[float]:
     return []
 
 
+HUGE = 1e12  # beyond this, products of coordinates overflow before any check can measure them
+
+
 def is_finite(p: Panel) -> bool:
-    """Vertices, placement and curve parameters are all finite numbers."""
+    """Vertices, placement and curve parameters are finite numbers below HUGE."""
     nums = [*p.placement.translation, *p.placement.rotation]
     for e in p.edges:
         nums += edge_params(e)
-    return bool(np.isfinite(p.vertices).all() and np.isfinite(np.asarray(nums, float)).all())
+    every = np.concatenate([p.vertices.ravel(), np.asarray(nums, float)])
+    return bool((np.abs(every) < HUGE).all())  # False for NaN too
 
 
 def is_well_formed(p: Panel) -> bool:

@@ -7,7 +7,7 @@ from ..diagnostics import Diagnostic, make
 from ..document import PARAM_DECIMALS
 from ..ir import Arc, Cubic, Garment, Quadratic
 from . import Pass
-from ._shared import edge_name, edge_params
+from ._shared import HUGE, edge_name, edge_params
 
 CONTROL_LIMIT = 3.0  # chord lengths between a Bézier control point and the chord (shared data: < 0.95)
 SAGITTA_LIMIT = 20.0  # an arc's height over its chord, in chord lengths (shared data: < 6.3)
@@ -22,8 +22,8 @@ def control_offset(uv) -> float:
 def edge_diagnostics(g: Garment, i: int, e: int) -> list[Diagnostic]:
     edge = g.panels[i].edges[e]
     who, path = edge_name(g, i, e), ("panels", i, "edges", e, "params")
-    if not all(math.isfinite(x) for x in edge_params(edge)):
-        return [make("GSL410", f"{who}: a curve parameter is NaN or infinite", path)]
+    if not all(abs(x) < HUGE for x in edge_params(edge)):
+        return [make("GSL410", f"{who}: a curve parameter is NaN, infinite or astronomically large", path)]
     if isinstance(edge, (Quadratic, Cubic)):
         controls = [edge.control] if isinstance(edge, Quadratic) else [edge.control1, edge.control2]
         far = max(control_offset(c) for c in controls)

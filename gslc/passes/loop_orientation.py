@@ -47,7 +47,7 @@ def run(g: Garment) -> tuple[Garment, list[Diagnostic]]:
         turn = "counter-clockwise" if geometry.signed_area(geometry.panel_outline(p)) > 0 else "clockwise"
         fixable = cos <= -UNAMBIGUOUS_COS
         diags.append(make(
-            "GSL405", f"{panel_name(g, i)} ({p.side}, rotation {list(p.placement.rotation)}): its {turn} loop "
+            "GSL405", f"{panel_name(g, i)} ({p.side}, rotation {[round(a, 2) + 0.0 for a in p.placement.rotation]}): its {turn} loop "
                       f"faces into the garment (cosine {cos:.2f} between its normal and the outward direction)",
             ("panels", i, "vertices"),
             help=("the repair `fix_orientation` reverses the loop" if fixable else

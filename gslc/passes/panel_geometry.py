@@ -26,8 +26,9 @@ def _winding(poly: np.ndarray, q) -> int:
     return int(round(turn.sum() / (2 * np.pi)))
 
 
-def _crossings(g: Garment, i: int) -> list[tuple[int, int, np.ndarray]]:
-    """(edge, edge, point) for each pair of edges that meet anywhere but at a shared end."""
+def _crossings(g: Garment, i: int) -> list[tuple[int, int, np.ndarray, float]]:
+    """(edge, edge, point, overlap length) for each pair of edges that meet anywhere but at a
+    shared end; the overlap is the length (cm) along which they run over each other."""
     p = g.panels[i]
     n = len(p.edges)
     lines = [shapely.LineString(geometry.dense(e, *p.edge_endpoints(k), 64)) for k, e in enumerate(p.edges)]
@@ -42,7 +43,7 @@ def _crossings(g: Garment, i: int) -> list[tuple[int, int, np.ndarray]]:
             for s in shared:
                 pts = pts[np.hypot(*(pts - s).T) > 10 * DUPLICATE_CM]
             if len(pts):
-                out.append((a, b, pts[0]))
+                out.append((a, b, pts[0], float(shapely.length(x))))
     return out
 
 
@@ -53,7 +54,8 @@ def check_panel(g: Garment, i: int) -> list[Diagnostic]:
     if len(p.edges) != n:
         return [make("GSL203", f"{who} has {n} vertices but {len(p.edges)} edges", path + ("edges",))]
     if not is_finite(p):
-        return [make("GSL410", f"{who} has a NaN or infinite vertex, placement or curve parameter", path)]
+        return [make("GSL410", f"{who} has a NaN, infinite or astronomically large (>= 1e12) vertex, placement or "
+                               "curve parameter", path)]
     out = []
     far = float(max(np.abs(p.vertices).max(initial=0.0), np.abs(p.placement.translation).max()))
     if far > MAX_COORD_CM:
@@ -72,7 +74,10 @@ def check_panel(g: Garment, i: int) -> list[Diagnostic]:
             out.append(make("GSL408", f"{edge_name(g, i, k)} is {length * 10:.3f} mm long "
                                       f"(shorter than {SHORT_EDGE_CM * 10:g} mm)", path + ("edges", k),
                             help="the repair `merge_short_edges` merges it into a neighbour"))
-    outline = geometry.panel_outline(p)
+    with np.errstate(all="ignore"):
+        outline = geometry.panel_outline(p)
+    if not np.isfinite(outline).all():
+        return out + [make("GSL410", f"{who}: its curves evaluate to non-finite points", path)]
     simple = shapely.is_valid(shapely.Polygon(outline))
     faces = [] if simple else _faces(outline)
     area = abs(geometry.signed_area(outline)) if simple else sum(f.area for f in faces)
@@ -92,12 +97,19 @@ def _faces(outline: np.ndarray) -> list:
 def _self_intersection(g: Garment, i: int, outline: np.ndarray, faces: list, area: float) -> Diagnostic:
     """GSL403, or GSL411 when the largest correctly wound region of the crossing outline still
     holds all but LOBE_FRACTION of the area it encloses (the rest: holes, double layers, flaps
-    pinched off; a figure-eight has two regions wound opposite ways)."""
+    pinched off; a figure-eight has two regions wound opposite ways) and no two edges run over
+    each other."""
     who, path = panel_name(g, i), ("panels", i)
     sign = 1 if geometry.signed_area(outline) > 0 else -1
     right = [f.area for f in faces if _winding(outline, shapely.get_coordinates(f.representative_point())[0]) == sign]
     share = 1 - max(right, default=0.0) / area
     cross = _crossings(g, i)
+    folds = [c for c in cross if c[3] > 10 * DUPLICATE_CM]
+    if folds:  # zero-width spikes enclose no area but no mesh can follow them
+        a, b, at, overlap = folds[0]
+        return make("GSL403", f"{who}: edges {a} and {b} run over each other for {overlap:.2f} cm from "
+                              f"({at[0]:.2f}, {at[1]:.2f}) cm; the outline doubles back on itself",
+                    path + ("edges", a), help="the repair `drop_invalid_panels` removes the panel")
     where = (f"edges {cross[0][0]} and {cross[0][1]} cross near "
              f"({cross[0][2][0]:.2f}, {cross[0][2][1]:.2f}) cm" if cross else "the outline touches itself")
     epath = path + (("edges", cross[0][0]) if cross else ())
