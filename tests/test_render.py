@@ -21,7 +21,7 @@ from gslc.lower import lower
 from gslc.lower.export import mesh_bytes, npz_bytes
 from gslc.parse import read_file
 from gslc.render import Surface, diagnostic_marks, panel_colours, pattern_layout, render_mesh, render_pattern
-from gslc.render.pattern import MAX_SHEET_IN
+from gslc.render.pattern import MAX_SHEET_IN, stitch_numbers
 
 from conftest import EXAMPLES
 
@@ -139,6 +139,10 @@ def test_diagnostics_mark_what_their_paths_name():
     good_end = (s["from_panel_id"] - 1, s["from_edge_index"])  # the other end exists: it is marked
     assert bad in marks.edges[good_end]
     assert all(bad not in v for k, v in marks.edges.items() if k != good_end)
+    # the sheet numbers stitches as the document does, also after the one the reader left out
+    assert len(g.stitches) == len(doc["stitches"]) - 1
+    assert stitch_numbers(g, res.parsed.document) == [k for k in range(1, len(doc["stitches"]) + 1) if k != 4]
+    assert stitch_numbers(g) == list(range(1, len(g.stitches) + 1))
     # vertices, edges and whole panels by their paths
     made = [replace(res.diagnostics[0], path=p) for p in
             [("panels", 2, "vertices", 1), ("panels", 4, "edges", 3, "params"), ("panels", 5), ("meta", "scale")]]
@@ -154,6 +158,8 @@ def test_cli_lint_highlights_and_lists_errors(tmp_path):
     assert main(["render", str(src), "--lint", "-o", str(out)]) == 1  # errors: rendered, exit 1
     texts = _svg_texts(out)
     assert any("GSL206" in t and t.startswith("[") for t in texts)
+    numbers = [n for t in texts for n in t.split(",") if n.isdigit()]
+    assert numbers.count("34") == 2  # the document's last stitch, on both of its edges
 
 
 def test_cli_lint_warnings_mark_the_panel(tmp_path):

@@ -353,6 +353,31 @@ def _stitch_ends(k: int, g: Garment, document) -> list[tuple[int, object]] | Non
     return [(i, e) for i, e in ends if i is not None and i < len(g.panels)]
 
 
+def stitch_numbers(g: Garment, document=None) -> list[int]:
+    """The number shown for each of the garment's stitches: its 1-based position in the
+    document (what diagnostics say: "stitch 4"), which differs from its position in
+    garment.stitches once the reader has left out a stitch it could not resolve; without a
+    document (or when the document does not match), the position in garment.stitches."""
+    plain = list(range(1, len(g.stitches) + 1))
+    if document is None:
+        return plain
+    try:
+        count = len(document["stitches"])
+    except (KeyError, TypeError):
+        return plain
+    names = [p.name for p in g.panels]
+    numbers, k = [], 0
+    for s in g.stitches:
+        want = [(s.a.panel, s.a.edge), (s.b.panel, s.b.edge)]
+        while k < count and [(names[i], e) for i, e in (_stitch_ends(k, g, document) or [])] != want:
+            k += 1
+        if k == count:
+            return plain
+        numbers.append(k + 1)
+        k += 1
+    return numbers
+
+
 def diagnostic_marks(diagnostics: list[Diagnostic], g: Garment, document=None) -> DiagnosticMarks:
     """Resolve each Diagnostic.path (("panels", i, "edges", j, ...), ("panels", i, "vertices",
     k, ...), ("panels", i, ...), ("stitches", k, ...)) against the garment read from the
@@ -398,8 +423,8 @@ def _tag(ax, xy, numbers: list[int], colour) -> None:
             va="center", zorder=6, bbox=dict(boxstyle="round,pad=0.15", fc="white", ec=colour, lw=0.5, alpha=0.9))
 
 
-def _draw(sheet: _Sheet, g: Garment, shapes: list[_Shape], marks: DiagnosticMarks, edges: bool,
-          samples: bool, title: str | None):
+def _draw(sheet: _Sheet, g: Garment, shapes: list[_Shape], marks: DiagnosticMarks, numbers: list[int],
+          edges: bool, samples: bool, title: str | None):
     from matplotlib.figure import Figure
     from matplotlib.patches import PathPatch
     from matplotlib.path import Path
@@ -436,7 +461,7 @@ def _draw(sheet: _Sheet, g: Garment, shapes: list[_Shape], marks: DiagnosticMark
             lines.setdefault(ks[0] if ks else -1, []).append(path)
             mid, inward = _midpoint_frame(e, p0, p1, shape.ccw)
             if ks:
-                ax.text(*(mid - inward * sz.pt(1.6 * SMALL_PT)), ",".join(str(k + 1) for k in ks),
+                ax.text(*(mid - inward * sz.pt(1.6 * SMALL_PT)), ",".join(str(numbers[k]) for k in ks),
                         fontsize=SMALL_PT, color=palette[ks[0] % len(palette)], fontweight="bold",
                         ha="center", va="center", zorder=5)
             if edges:
@@ -557,7 +582,7 @@ def pattern_figure(garment: Garment, diagnostics: list[Diagnostic] | None = None
     diagnostics = list(diagnostics or [])
     shapes, sheet, layout = _plan(garment, diagnostics, edges, samples, title)
     marks = diagnostic_marks(diagnostics, garment, document)
-    return _draw(sheet, garment, shapes, marks, edges, samples, title), layout
+    return _draw(sheet, garment, shapes, marks, stitch_numbers(garment, document), edges, samples, title), layout
 
 
 def render_pattern(garment: Garment, path, diagnostics: list[Diagnostic] | None = None, edges: bool = False,
