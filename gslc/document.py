@@ -363,6 +363,7 @@ def _read_panels(r: _Reader, v, meta: Meta | None):
     arr = r.array(v, ("panels",), "panels") if v is not None else None
     if arr is None:
         return None, None
+    # id → panel; None for a panel that could not be read (its stitches are not reported again)
     panels, id_map, ok = [], {}, True
     names = set()
     for i, pv in enumerate(arr):
@@ -370,6 +371,7 @@ def _read_panels(r: _Reader, v, meta: Meta | None):
         o = r.obj(pv, path, f"panels[{i}]")
         if o is None:
             ok = False
+            id_map.setdefault(i + 1, None)
             if r.recover:
                 r.left_out("GSL602", f"panels[{i}] is not an object", path, "panel left out")
             continue
@@ -386,6 +388,7 @@ def _read_panels(r: _Reader, v, meta: Meta | None):
         panel = _read_panel(r, o, path, meta)
         if panel is None:
             ok = False
+            id_map.setdefault(pid or i + 1, None)
             if r.recover:
                 r.left_out("GSL602", f"panel at position {i + 1} cannot be read", path,
                            "panel left out, with the stitches that name it")
@@ -393,6 +396,7 @@ def _read_panels(r: _Reader, v, meta: Meta | None):
         if panel.name in names:
             r.err("GSL211", f"panel name {panel.name!r} is used twice", path + ("name",))
             ok = False
+            id_map.setdefault(pid or i + 1, None)
             if r.recover:
                 r.left_out("GSL602", f"panel at position {i + 1} repeats the name {panel.name!r}", path,
                            "second panel of that name left out")
@@ -493,8 +497,8 @@ def _read_edge(r: _Reader, v, path, what, p0, p1, meta: Meta):
             r.err("GSL205", f"{what} has {len(samples)} samples, expected {meta.samples}", path + ("samples",))
             samples = None
     samples_cm = None if samples is None else samples / meta.scale
-    edge = _edge_from_params(r, o, path, what, kind, label, p0, p1)
     degenerate = bool(p0[0] == p1[0] and p0[1] == p1[1])
+    edge = _edge_from_params(r, o, path, what, kind, label, p0, p1, samples_cm is not None and not degenerate)
     if edge is None:
         if samples_cm is None or degenerate:
             return None
@@ -520,9 +524,12 @@ def _read_edge(r: _Reader, v, path, what, p0, p1, meta: Meta):
     return edge
 
 
-def _edge_from_params(r: _Reader, o, path, what, kind, label, p0, p1):
+def _edge_from_params(r: _Reader, o, path, what, kind, label, p0, p1, fallback: bool = False):
+    """The edge its params give; None when they are unusable. With `fallback` (usable samples
+    exist), missing params are not an error: the caller recovers them (GSL209)."""
     if "params" not in o:
-        r.err("GSL101", f"{what} has no `params`", path, help=f"a {kind} edge has {PARAM_COUNT[kind]} params")
+        if not fallback:
+            r.err("GSL101", f"{what} has no `params`", path, help=f"a {kind} edge has {PARAM_COUNT[kind]} params")
         return None
     arr = r.array(o["params"], path + ("params",), f"{what} params", PARAM_COUNT[kind])
     if arr is None:
@@ -580,8 +587,9 @@ def _read_stitches(r: _Reader, v, id_map: dict):
                 continue
             panel = id_map.get(pid)
             if panel is None:
-                r.err("GSL206", f"{what}: {pk} {pid} names no panel (ids are 1..{len(id_map)})",
-                      path + (pk,))
+                if pid not in id_map:  # (a panel that could not be read was reported already)
+                    r.err("GSL206", f"{what}: {pk} {pid} names no panel (ids are 1..{len(id_map)})",
+                          path + (pk,))
                 ends.append(None)
             elif eid >= len(panel.edges):
                 r.err("GSL206", f"{what}: panel {panel.name!r} (id {pid}) has {len(panel.edges)} edges, "
