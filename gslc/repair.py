@@ -49,22 +49,20 @@ class RepairResult:
 
 
 def recovered_garment(parsed: ParseResult) -> tuple[Garment | None, list[Diagnostic]]:
-    """The garment repair starts from, and what reading it in recover mode changed. A document
-    with reader errors, or with samples that disagree with their curve (GSL208: recover mode
-    refits the curve when its samples agree among themselves), is read again in recover mode."""
+    """The garment repair starts from, and what reading it changed. A document with reader
+    errors, or with samples that disagree with their curve (GSL208: recover mode refits the
+    curve when its samples agree among themselves), is read again in recover mode."""
+    # curves the reader itself fitted to their samples (params missing or unusable)
+    fitted = [make("GSL608", d.message, d.path, fix=d.fix) for d in parsed.diagnostics if d.code == "GSL209"]
     if parsed.garment is not None and not has_errors(parsed.diagnostics) and \
             not any(d.code == "GSL208" for d in parsed.diagnostics):
-        return parsed.garment, []
+        return parsed.garment, fitted
     if parsed.document is None:
         return None, []
     result = read_document(parsed.document, recover=True)
-    changes = list(result.recovered)
-    for d in parsed.diagnostics:
-        if d.severity is Severity.ERROR and d.code in _REWRITTEN:
-            changes.append(make("GSL607", f"{d.code}: {d.message}", d.path, fix=_REWRITTEN[d.code]))
-        elif d.code == "GSL209":  # the reader itself fitted unusable params to the samples
-            changes.append(make("GSL608", d.message, d.path, fix=d.fix))
-    return result.garment, changes
+    rewritten = [make("GSL607", f"{d.code}: {d.message}", d.path, fix=_REWRITTEN[d.code])
+                 for d in parsed.diagnostics if d.severity is Severity.ERROR and d.code in _REWRITTEN]
+    return result.garment, list(result.recovered) + rewritten + fitted
 
 
 def repair_parsed(parsed: ParseResult, passes: list[str] | None = None) -> RepairResult:

@@ -10,10 +10,10 @@ from dataclasses import replace
 from functools import lru_cache
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .. import geometry
 from ..ir import Arc, Cubic, EdgeRef, Garment, Panel, Quadratic, Stitch
+from ..lower.place import rotation_matrix as placement_rotation
 from ..quantize import quantize_edge
 
 
@@ -61,19 +61,20 @@ def edge_length(p: Panel, e: int) -> float:
 
 
 def rotation_matrix(p: Panel) -> np.ndarray:
-    """R of the panel's rotation read as intrinsic XYZ Euler angles (GarmentCode's programs)."""
+    """R of the panel's rotation read as intrinsic XYZ Euler angles (GarmentCode's programs),
+    the lowering's placement."""
     return _rotation(tuple(float(a) for a in p.placement.rotation))
 
 
 @lru_cache(maxsize=4096)
 def _rotation(angles: tuple[float, float, float]) -> np.ndarray:
-    r = Rotation.from_euler("XYZ", angles, degrees=True).as_matrix()
+    r = placement_rotation(angles)
     r.setflags(write=False)
     return r
 
 
 def to_world(p: Panel, pts: np.ndarray) -> np.ndarray:
-    """(n, 2) panel-local cm → (n, 3) world cm."""
+    """(n, 2) panel-local cm → (n, 3) world cm, as the lowering places them."""
     return np.asarray(pts, float) @ rotation_matrix(p)[:, :2].T + np.asarray(p.placement.translation, float)
 
 
