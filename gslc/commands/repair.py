@@ -15,7 +15,7 @@ GSL_PATTERNS = ("*.gsl.json",)
 
 def add_pass_arguments(p) -> None:
     p.add_argument("--passes", help="comma-separated passes to run, repair and analysis (default: all; "
-                                    "--list-passes shows them)")
+                                    "`gslc repair --list-passes` lists them)")
     p.add_argument("--no-repair", action="store_true", help="run no repair pass (analysis only)")
 
 
