@@ -7,6 +7,7 @@ t ∈ [0, 1]; arcs by angle fraction (= arc-length fraction).
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -45,6 +46,19 @@ def control_points(edge: Edge, p0, p1) -> np.ndarray:
     if isinstance(edge, Line):
         return np.array([p0, p1])
     raise TypeError(f"{edge.kind} edge has no control polygon")
+
+
+def reversed_edge(edge: Edge) -> Edge:
+    """The same curve traversed end → start (relative controls mirrored along the chord)."""
+    if isinstance(edge, Quadratic):
+        u, v = edge.control
+        return replace(edge, control=(1 - u, -v))
+    if isinstance(edge, Cubic):
+        (u1, v1), (u2, v2) = edge.control1, edge.control2
+        return replace(edge, control1=(1 - u2, -v2), control2=(1 - u1, -v1))
+    if isinstance(edge, Arc):
+        return replace(edge, right=not edge.right)
+    return edge
 
 
 # --- arcs ------------------------------------------------------------------------------------

@@ -44,19 +44,6 @@ def _edge_from_curvature(cur, p0, p1, label, absolute: bool, unit: float, where,
     raise ValueError(f"unknown curvature type {kind!r}")
 
 
-def _reversed(edge):
-    """The same curve traversed end → start."""
-    if isinstance(edge, Quadratic):
-        u, v = edge.control
-        return replace(edge, control=(1 - u, -v))
-    if isinstance(edge, Cubic):
-        (u1, v1), (u2, v2) = edge.control1, edge.control2
-        return replace(edge, control1=(1 - u2, -v2), control2=(1 - u1, -v1))
-    if isinstance(edge, Arc):
-        return replace(edge, right=not edge.right)
-    return edge
-
-
 def _chain(edges_v, n, where, diags):
     """Order edges into the loop v0 → v1 → ...; returns [(source index, reversed?)] and the
     vertex order, or None when the endpoints do not form one loop."""
@@ -128,7 +115,7 @@ def spec_to_garment(spec: Any, meta: Meta | None = None) -> tuple[Garment | None
                 p1 = np.asarray(pv["vertices"][b], float) * unit
                 e = _edge_from_curvature(ev.get("curvature"), p0, p1, ev.get("label"), absolute, unit,
                                          f"{where} edge {src}", diags)
-                edges.append(_reversed(e) if rev else e)
+                edges.append(geometry.reversed_edge(e) if rev else e)
                 emap[src] = new_i
             t = [float(x) * unit for x in pv.get("translation", (0, 0, 0))]
             r = [float(x) for x in pv.get("rotation", (0, 0, 0))]

@@ -31,9 +31,15 @@ def loop_problem(points: np.ndarray) -> str | None:
     if (np.abs(points - np.roll(points, -1, axis=0)).max(axis=1) == 0).any():
         return "two consecutive boundary points coincide"
     poly = shapely.Polygon(points)
-    if not poly.is_valid and not shapely.is_valid_reason(poly).startswith(("Self-intersection",
-                                                                           "Ring Self-intersection")):
-        return shapely.is_valid_reason(poly)
+    if not poly.is_valid:
+        reason = shapely.is_valid_reason(poly)
+        if not reason.startswith(("Self-intersection", "Ring Self-intersection")):
+            return reason
+        # crossings are fine, but a boundary that runs back over itself (overlapping segments)
+        # crashes triangle: noding the ring then merges the overlap and loses length
+        ring = shapely.LineString(np.vstack([points, points[:1]]))
+        if shapely.unary_union(ring).length < ring.length * (1 - 1e-9) - 1e-9:
+            return "the boundary runs back over itself (overlapping segments)"
     if shapely.make_valid(poly).area <= 0.0:
         return "zero area"
     return None

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from ..codec.garmentcode import _reversed as reversed_edge
 from ..diagnostics import Diagnostic, make
+from ..geometry import reversed_edge
 from ..ir import EdgeRef, Garment, Panel, Stitch
 from . import Pass
 from ._shared import panel_name, stitch_refs_ok
