@@ -3,7 +3,6 @@ bytes, on the canonical texts of the 164 shared GarmentCode garments. Prints a t
 from __future__ import annotations
 
 import statistics
-import time
 
 from _data import gsl_texts, machine, rate
 

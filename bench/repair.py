@@ -13,7 +13,6 @@ degenerate triangles.
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import random
 import time

@@ -7,7 +7,7 @@ and a test keeps the two in sync.
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Iterable
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import geometry
 from .diagnostics import Diagnostic, Severity, has_errors, make
-from .ir import (FORMAT_VERSION, Arc, Cubic, EdgeRef, Garment, Line, Meta, Panel, Placement,
+from .ir import (Arc, Cubic, EdgeRef, Garment, Line, Meta, Panel, Placement,
                  Quadratic, Stitch)
 
 COORD_DECIMALS = 2  # vertices, samples, translations, rotations, scale, w_ref

@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import geometry
-from .ir import Arc, Cubic, EdgeRef, Garment, Line, Panel, Placement, Quadratic
+from .ir import Cubic, Garment, Line, Panel, Placement, Quadratic
 from .lower.place import place
 
 

@@ -8,7 +8,7 @@ IR objects are treated as immutable: passes return new objects (`dataclasses.rep
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Union
 
 import numpy as np

@@ -502,7 +502,7 @@ class _Semantics:
     def param_value(self, k: int, tok: Token) -> None:
         if self.edge.get("type") != "circle":
             return
-        i, j = len(self.panel_edges), self.stack[3][2] - 1
+        j = self.stack[3][2] - 1
         what = f"{self._what()} edge {j}"
         if k == 0:
             s = self.edge["sagitta"] = float(tok.value)

@@ -7,7 +7,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 
 from gslc.diagnostics import CODES, render_markdown
 

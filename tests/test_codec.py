@@ -7,7 +7,6 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 
 from gslc import geometry, parse, print_gsl
 from gslc.codec.fidelity import roundtrip

@@ -24,7 +24,6 @@ def garments(sampled_specs):
 
 
 def rotate_origin(p: Panel, k: int) -> Panel:
-    n = len(p.vertices)
     return replace(p, vertices=np.roll(p.vertices, -k, axis=0), edges=p.edges[k:] + p.edges[:k])
 
 

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import random
 import subprocess
 import sys
 
@@ -16,7 +15,7 @@ from gslc.diagnostics import CODES, Severity
 from gslc.edit import curve, scale, spread
 from gslc.format import format_source
 from gslc.lint import lint_text
-from gslc.testing import documents, garments, mutate, mutated_documents
+from gslc.testing import garments, mutated_documents
 
 from conftest import ROOT, example_paths
 

@@ -16,7 +16,7 @@ from gslc import cli, geometry
 from gslc.codec.garmentcode import encode
 from gslc.diagnostics import Severity, has_errors
 from gslc.document import print_gsl, read_document
-from gslc.ir import Arc, Cubic, EdgeRef, Garment, Line, Quadratic, Stitch
+from gslc.ir import Arc, Cubic, EdgeRef, Garment, Line, Stitch
 from gslc.lint import lint_parsed, lint_text
 from gslc.parse import parse
 from gslc.passes import repair, run_analysis, select

@@ -6,8 +6,6 @@ canonical GSL holds. `garment_to_spec` writes a specification GarmentCode's load
 """
 from __future__ import annotations
 
-import math
-from dataclasses import replace
 from typing import Any
 
 import numpy as np

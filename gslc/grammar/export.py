@@ -25,7 +25,6 @@ import json
 import re
 from dataclasses import dataclass, replace
 
-from lark import Token, Tree
 from lark.grammar import Symbol
 from lark.lexer import PatternStr
 from lark.load_grammar import GrammarBuilder, _literal_to_pattern
