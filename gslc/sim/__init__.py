@@ -93,14 +93,15 @@ def _crashed(name, problem, device, mesh=None) -> DrapeResult:
 def _solve(batch, body, cfg, device, names, max_frames, progress) -> list[DrapeResult]:
     from .solver import BatchSolver
 
-    t0 = time.perf_counter()
     try:
         solver = BatchSolver([c for _, _, c in batch], body, cfg, device)
+        solver.load()  # kernel compilation / module load: not part of a garment's time
+        t0 = time.perf_counter()
         solver.run(max_frames=max_frames, progress=progress)
         measured = solver.measure()
+        elapsed = time.perf_counter() - t0
     except Exception as e:  # Warp or solver failure: every garment of the batch crashed
         return [_crashed(names[k], f"simulation: {type(e).__name__}: {e}", device, m) for k, m, _ in batch]
-    elapsed = time.perf_counter() - t0
     out = []
     for (k, mesh, cloth), state, m in zip(batch, solver.states, measured):
         r = DrapeResult(names[k], False, SUCCESS, [state.failure] if state.failure else [], state.detail,

@@ -40,19 +40,38 @@ class Body:
         return np.array([self.vertices.min(axis=0), self.vertices.max(axis=0)])
 
 
-def load_body(path: str | Path, units: str = "m", up_axis: str = "y") -> Body:
-    """Read a body mesh and bring it to cm, y-up (a z-up body is turned so that its -y side faces +z)."""
-    import trimesh
+def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and triangles of a Wavefront OBJ (polygons fanned), with no dependency."""
+    verts, faces = [], []
+    with open(path, "r", encoding="utf-8", errors="replace") as fh:
+        for line in fh:
+            if line.startswith("v "):
+                verts.append(line.split()[1:4])
+            elif line.startswith("f "):
+                idx = [int(t.split("/")[0]) for t in line.split()[1:]]
+                idx = [i - 1 if i > 0 else len(verts) + i for i in idx]
+                faces.extend([idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1))
+    return np.array(verts, dtype=np.float64).reshape(-1, 3), np.array(faces, dtype=np.int64).reshape(-1, 3)
 
+
+def load_body(path: str | Path, units: str = "m", up_axis: str = "y") -> Body:
+    """Read a body mesh (OBJ directly; other formats through trimesh) and bring it to cm, y-up
+    (a z-up body is turned so that its -y side faces +z)."""
     if units not in UNITS:
         raise ValueError(f"unknown body units {units!r} (choose from {', '.join(UNITS)})")
     if up_axis not in UP_AXES:
         raise ValueError(f"unknown up axis {up_axis!r} (choose from {', '.join(UP_AXES)})")
-    mesh = trimesh.load(str(path), force="mesh", process=False)
-    v = np.asarray(mesh.vertices, dtype=np.float64) * UNITS[units]
-    f = np.asarray(mesh.faces, dtype=np.int64)
-    if len(v) == 0 or len(f) == 0:
-        raise ValueError(f"{path}: no triangles")
+    path = Path(path)
+    if path.suffix.lower() == ".obj":
+        v, f = _read_obj(path)
+    else:
+        import trimesh
+
+        mesh = trimesh.load(str(path), force="mesh", process=False)
+        v, f = np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64)
+    v = v * UNITS[units]
+    if len(v) == 0 or len(f) == 0 or f.max() >= len(v) or f.min() < 0:
+        raise ValueError(f"{path}: no triangles (or face indices out of range)")
     if up_axis == "z":
         v = np.stack([v[:, 0], v[:, 2], -v[:, 1]], axis=1)
     return Body(v, f, Path(path).stem)

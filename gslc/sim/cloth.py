@@ -119,23 +119,29 @@ def _bending_pairs(faces: np.ndarray, face_rest: np.ndarray, corner_edge: np.nda
     return np.stack([c, d], 1)[ok], rest[ok]
 
 
+def _compose(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
+    """Pairs (a, c) with (a, b) in r1 and (b, c) in r2 (relations as (n, 2) arrays)."""
+    r2 = r2[np.argsort(r2[:, 0], kind="stable")]
+    lo = np.searchsorted(r2[:, 0], r1[:, 1], side="left")
+    hi = np.searchsorted(r2[:, 0], r1[:, 1], side="right")
+    count = hi - lo
+    a = np.repeat(r1[:, 0], count)
+    start = np.repeat(lo - np.cumsum(np.r_[0, count[:-1]]), count)
+    c = r2[np.arange(count.sum()) + start, 1]
+    return np.stack([a, c], axis=1)
+
+
 def _seam_neighbourhood(seam: np.ndarray, edges: np.ndarray, nv: int) -> tuple[np.ndarray, np.ndarray]:
     """CSR lists of the vertices whose triangles never collide with vertex i: its seam partners
     P(i), their mesh neighbours N(P(i)) and the partners of its neighbours P(N(i)). Across a
     closed seam those triangles touch i by construction; repelling them would wedge the seam open."""
-    from scipy import sparse
-
     if len(seam) == 0:
         return np.zeros(nv + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    ones = np.ones(2 * len(seam))
-    p = sparse.csr_matrix((ones, (np.r_[seam[:, 0], seam[:, 1]], np.r_[seam[:, 1], seam[:, 0]])), shape=(nv, nv))
-    a = sparse.csr_matrix((np.ones(2 * len(edges)), (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])),
-                          shape=(nv, nv))
-    s = (p + a @ p + p @ a).tocsr()
-    s.setdiag(0)
-    s.eliminate_zeros()
-    s.sort_indices()
-    return s.indptr.astype(np.int64), s.indices.astype(np.int64)
+    p = np.concatenate([seam, seam[:, ::-1]])
+    a = np.concatenate([edges, edges[:, ::-1]])
+    rel = np.concatenate([p, _compose(p, a), _compose(a, p)])
+    rel = np.unique(rel[rel[:, 0] != rel[:, 1]], axis=0)  # sorted by vertex, then neighbour
+    return np.searchsorted(rel[:, 0], np.arange(nv + 1)).astype(np.int64), rel[:, 1].astype(np.int64)
 
 
 def colour_constraints(ij: np.ndarray, n_vertices: int) -> np.ndarray:

@@ -144,28 +144,31 @@ def excluded(i: int, a: int, b: int, c: int, partner_offsets: wp.array[int], par
             or is_partner(i, c, partner_offsets, partners))
 
 
+MAX_CANDIDATES = wp.constant(8)
+
+
 @wp.kernel
-def self_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], cloth: wp.uint64, tri: wp.array[int], vgar: wp.array[int],
-                 active: wp.array[int], partner_offsets: wp.array[int], partners: wp.array[int],
-                 uv: wp.array[wp.vec2], panel: wp.array[int], filter_distance: float,
-                 radius: float, margin: float, dx: wp.array[wp.vec3]):
-    """Vertex-triangle repulsion: a vertex closer than `radius` to the inside of a cloth triangle
-    is pushed out along the triangle normal, to the side it was on at the substep's start. Left out: triangles of the
-    vertex's seam neighbourhood, and triangles of its own panel whose corners lie within
-    `filter_distance` of it in the flat pattern (gathers and tight folds would otherwise fight their
-    own neighbours forever). Only projections inside a triangle count, never onto an edge or corner.
-    `margin` widens the query box because the BVH is refitted once per frame."""
+def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.uint64, tri: wp.array[int], vgar: wp.array[int],
+                            active: wp.array[int], closing: wp.array[int], partner_offsets: wp.array[int], partners: wp.array[int],
+                            uv: wp.array[wp.vec2], panel: wp.array[int], filter_distance: float, reach: float,
+                            cand: wp.array2d[int], n_cand: wp.array[int]):
+    """Broad phase, once per frame: for each vertex, up to MAX_CANDIDATES cloth triangles within
+    `reach` (thickness + the motion a frame may bring). Left out: triangles of the vertex's seam
+    neighbourhood, and triangles of its own panel with a corner within `filter_distance` of it in
+    the flat pattern (gathers and tight folds would otherwise fight their own neighbours forever).
+    None while a garment's stitches close: panels may pass through each other while being sewn."""
     i = wp.tid()
-    dx[i] = wp.vec3(0.0)
-    if active[vgar[i]] == 0:
+    n_cand[i] = 0
+    g = vgar[i]
+    if active[g] == 0 or closing[g] != 0:
         return
     p = x[i]
     pi = panel[i]
     ui = uv[i]
-    ext = wp.vec3(radius + margin)
+    ext = wp.vec3(reach)
     query = wp.mesh_query_aabb(cloth, p - ext, p + ext)
     f = int(0)
-    acc = wp.vec3(0.0)
+    n = int(0)
     while wp.mesh_query_next(query, f):
         a = tri[3 * f]
         b = tri[3 * f + 1]
@@ -174,6 +177,31 @@ def self_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], cloth: wp.uint
             continue
         if panel[a] == pi and wp.length(uv[a] - ui) < filter_distance:
             continue
+        bary = closest_bary(p, x[a], x[b], x[c])
+        q = x[a] * bary[0] + x[b] * bary[1] + x[c] * bary[2]
+        if wp.length(p - q) > reach:
+            continue
+        if n < MAX_CANDIDATES:
+            cand[i, n] = f
+            n += 1
+    n_cand[i] = n
+
+
+@wp.kernel
+def self_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], tri: wp.array[int], cand: wp.array2d[int],
+                 n_cand: wp.array[int], radius: float, dx: wp.array[wp.vec3]):
+    """Narrow phase, every substep: a vertex closer than `radius` to the inside of one of its
+    candidate triangles is pushed out along the triangle normal (half the overlap: the triangle's
+    own vertices take the other half in their turn), to the side it was on at the substep's start.
+    Only projections inside a triangle count, never onto an edge or corner."""
+    i = wp.tid()
+    p = x[i]
+    acc = wp.vec3(0.0)
+    for k in range(n_cand[i]):
+        f = cand[i, k]
+        a = tri[3 * f]
+        b = tri[3 * f + 1]
+        c = tri[3 * f + 2]
         pa = x[a]
         pb = x[b]
         pc = x[c]
@@ -181,8 +209,7 @@ def self_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], cloth: wp.uint
         if bary[0] < 1.0e-3 or bary[1] < 1.0e-3 or bary[2] < 1.0e-3:
             continue
         q = pa * bary[0] + pb * bary[1] + pc * bary[2]
-        d = p - q
-        dist = wp.length(d)
+        dist = wp.length(p - q)
         if dist >= radius:
             continue
         nrm = wp.cross(pb - pa, pc - pa)
@@ -224,32 +251,67 @@ def apply_dx(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], dx: wp.array[wp.ve
 
 
 @wp.kernel
-def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
-                 offset: wp.array[wp.vec3], friction: wp.array[float], body: wp.uint64, thickness: float,
-                 radius: float):
-    """Push vertices out of the body to `thickness` above its surface (closest point on the body
-    mesh, inside/outside from the angle-weighted normal) with position-based Coulomb friction:
-    the tangential motion of this substep is cancelled up to `friction` × the push-out depth."""
+def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int], offset: wp.array[wp.vec3],
+                body: wp.uint64, reach: float, near: wp.array[int], plane_p: wp.array[wp.vec3],
+                plane_n: wp.array[wp.vec3]):
+    """Broad phase, once per frame: the body's tangent plane under each vertex within `reach` of it
+    (closest point on the body mesh, outward normal from the angle-weighted inside/outside test).
+    The substeps collide against these planes: over the centimetre a vertex moves in a frame the
+    body is nearly flat, and the BVH query is paid once per frame instead of once per substep."""
     i = wp.tid()
     g = vgar[i]
+    near[i] = 0
     if active[g] == 0:
         return
-    o = offset[g]
-    p = x[i] - o
-    q = wp.mesh_query_point_sign_normal(body, p, radius)
+    p = x[i] - offset[g]
+    q = wp.mesh_query_point_sign_normal(body, p, reach)
     if not q.result:
         return
     cp = wp.mesh_eval_position(body, q.face, q.u, q.v)
     d = p - cp
     dist = wp.length(d)
     n = wp.mesh_eval_face_normal(body, q.face)
-    if dist > 1.0e-6:
+    if dist > 1.0e-5:
         n = d / dist
         if q.sign < 0.0:
             n = -n
-    sd = dist
-    if q.sign < 0.0:
-        sd = -dist
+    near[i] = 1
+    plane_p[i] = cp
+    plane_n[i] = n
+
+
+@wp.kernel
+def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
+                 closing: wp.array[int], near: wp.array[int], plane_p: wp.array[wp.vec3],
+                 plane_n: wp.array[wp.vec3], offset: wp.array[wp.vec3], friction: wp.array[float],
+                 body: wp.uint64, thickness: float, radius: float):
+    """Push vertices out to `thickness` above the body with position-based Coulomb friction: the
+    tangential motion of this substep is cancelled up to `friction` × the push-out depth. The body
+    is the tangent plane from body_planes, except while a garment's stitches close: its panels then
+    sweep several centimetres a frame around shoulders and hips, so every substep asks the BVH."""
+    i = wp.tid()
+    g = vgar[i]
+    if active[g] == 0:
+        return
+    o = offset[g]
+    p = x[i] - o
+    n = plane_n[i]
+    c = plane_p[i]
+    if closing[g] != 0:
+        q = wp.mesh_query_point_sign_normal(body, p, radius)
+        if not q.result:
+            return
+        c = wp.mesh_eval_position(body, q.face, q.u, q.v)
+        d = p - c
+        dist = wp.length(d)
+        n = wp.mesh_eval_face_normal(body, q.face)
+        if dist > 1.0e-5:
+            n = d / dist
+            if q.sign < 0.0:
+                n = -n
+    elif near[i] == 0:
+        return
+    sd = wp.dot(p - c, n)
     if sd >= thickness:
         return
     depth = thickness - sd

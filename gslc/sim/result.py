@@ -40,6 +40,7 @@ class SimConfig:
     attachment_labels: tuple[str, ...] = ("lower_interface", "right_collar", "left_collar", "strapless_top")
     body_thickness: float = 0.3  # cm kept between cloth and body (GarmentCode: 0.25)
     body_query_radius: float = 2.0  # cm: how deep inside the body a vertex is still found
+    frame_margin: float = 1.0  # cm a vertex may move in a frame: reach of the once-a-frame broad phases
     self_thickness: float = 0.3  # cm between cloth layers
     self_collision: bool = True
     self_friction: float = 0.5  # share of a contacting vertex's tangential velocity lost per substep
@@ -56,7 +57,8 @@ class SimConfig:
     bend_compliance: float = 2.0e-5  # soft fabric (GarmentCode garment_edge_ke 1)
     stitch_tolerance: float = 0.5  # cm: a stitch counts as closed
     max_stitch_gap: float = 1.0  # cm: a larger gap at the end is a failure
-    explosion_strain: float = 3.0  # an edge longer than this × its rest length: torn apart
+    explosion_strain: float = 3.0  # an edge longer than this × its rest length (and by > 1 cm) is torn ...
+    explosion_edges: float = 0.002  # ... and more than this share of torn edges is an explosion
     max_time: float = 600.0  # s of wall-clock per run (GarmentCode max_sim_time)
 
     @property
@@ -81,6 +83,7 @@ class DrapeResult:
     device: str = ""
     n_vertices: int = 0
     n_faces: int = 0
+    n_edges: int = 0
     body_intersections: int = 0  # cloth edges crossing the body
     self_intersections: int = 0  # cloth edges crossing the cloth
     max_stitch_gap_cm: float = 0.0
@@ -88,7 +91,8 @@ class DrapeResult:
     penetrating_vertices: int = 0  # vertices inside the body
     max_penetration_cm: float = 0.0  # deepest of them
     min_body_distance_cm: float = 0.0
-    max_strain: float = 0.0  # largest edge length / rest length − 1
+    max_strain: float = 0.0  # largest edge length / rest length − 1 (tiny corner edges dominate it)
+    torn_edges: int = 0  # edges stretched beyond explosion_strain × rest and by more than 1 cm
     mean_strain: float = 0.0  # mean |length / rest − 1|
     vertices: np.ndarray | None = field(default=None, repr=False)  # (V, 3) draped positions, cm
     faces: np.ndarray | None = field(default=None, repr=False)
@@ -105,7 +109,7 @@ def classify(r: DrapeResult, cfg: SimConfig, merged: bool) -> None:
     fails = list(r.failures)
     if not r.static and not fails:
         fails.append(STATIC_EQUILIBRIUM)
-    if r.max_strain > cfg.explosion_strain - 1.0 and EXPLOSION not in fails:
+    if r.torn_edges > cfg.explosion_edges * max(r.n_edges, 1) and EXPLOSION not in fails:
         fails.append(EXPLOSION)
     if not merged and r.max_stitch_gap_cm > cfg.max_stitch_gap:
         fails.append(STITCHES_OPEN)

@@ -24,6 +24,14 @@ from .result import EXPLOSION, NAN, STATIC_EQUILIBRIUM, TIMEOUT, SimConfig
 _SPACING = 400.0  # cm between garments of a batch (each on its own copy of the body)
 
 
+def torn_edges(x: np.ndarray, edges: np.ndarray, rest: np.ndarray, cfg: SimConfig) -> int:
+    """Edges stretched beyond `explosion_strain` × their rest length and by more than 1 cm (a tiny
+    corner edge tripled in length is no tear); non-finite edges count as torn."""
+    ln = np.linalg.norm(x[edges[:, 0]] - x[edges[:, 1]], axis=1)
+    with np.errstate(invalid="ignore"):
+        return int((~np.isfinite(ln) | ((ln > cfg.explosion_strain * rest) & (ln - rest > 1.0))).sum())
+
+
 @dataclass
 class GarmentState:
     n_vertices: int
@@ -83,8 +91,6 @@ class BatchSolver:
         partner_offsets = np.concatenate(partner_offsets)
         partners = np.concatenate(partners) if base else np.zeros(1, dtype=np.int64)
 
-        self.rest_edges = edges
-        self.edge_rest = np.concatenate([c.edge_rest for c in cloths])
         self.vgar_np = vgar
         d = device
         self.x = _wp(x, wp.vec3, d)
@@ -92,6 +98,11 @@ class BatchSolver:
         self.x_frame = _wp(x, wp.vec3, d)
         self.v = wp.zeros(len(x), dtype=wp.vec3, device=d)
         self.dx = wp.zeros(len(x), dtype=wp.vec3, device=d)
+        self.cand = wp.zeros((len(x), K.MAX_CANDIDATES), dtype=int, device=d)
+        self.n_cand = wp.zeros(len(x), dtype=int, device=d)
+        self.near = wp.zeros(len(x), dtype=int, device=d)
+        self.plane_p = wp.zeros(len(x), dtype=wp.vec3, device=d)
+        self.plane_n = wp.zeros(len(x), dtype=wp.vec3, device=d)
         self.inv_mass = _wp(np.concatenate([c.inv_mass for c in cloths]), float, d)
         self.vgar = _wp(vgar, int, d)
         self.target_y = _wp(x[:, 1], float, d)
@@ -138,6 +149,15 @@ class BatchSolver:
         max_step = cfg.closing_speed * dt / cfg.iterations
         damping = math.exp(-cfg.damping * dt)
         gravity = wp.vec3(0.0, -cfg.gravity, 0.0)
+        # broad phases, once per frame, with room for a frame's motion
+        wp.launch(K.body_planes, n, [self.x, self.vgar, self.active, self.offset, self.body.id,
+                                     cfg.body_query_radius + cfg.frame_margin, self.near, self.plane_p,
+                                     self.plane_n], device=d)
+        if cfg.self_collision:
+            wp.launch(K.collect_self_candidates, n,
+                      [self.x, self.cloth_mesh.id, self.tri, self.vgar, self.active, self.closing, self.partner_offsets,
+                       self.partners, self.uv, self.panel, self.filter_distance,
+                       cfg.self_thickness + cfg.frame_margin, self.cand, self.n_cand], device=d)
         for _ in range(cfg.substeps):
             wp.launch(K.integrate, n, [self.x, self.x_prev, self.v, self.inv_mass, self.vgar, self.active,
                                        self.gravity_on, gravity, dt], device=d)
@@ -152,12 +172,12 @@ class BatchSolver:
             wp.launch(K.hold_attached, n, [self.x, self.target_y, self.attached, self.vgar, self.active,
                                            self.attach_on], device=d)
             if cfg.self_collision:
-                wp.launch(K.self_contact, n, [self.x, self.x_prev, self.cloth_mesh.id, self.tri, self.vgar, self.active,
-                                              self.partner_offsets, self.partners, self.uv, self.panel,
-                                              self.filter_distance, cfg.self_thickness, 0.5, self.dx], device=d)
+                wp.launch(K.self_contact, n, [self.x, self.x_prev, self.tri, self.cand, self.n_cand,
+                                              cfg.self_thickness, self.dx], device=d)
                 wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, 1.0 - cfg.self_friction], device=d)
-            wp.launch(K.body_contact, n, [self.x, self.x_prev, self.vgar, self.active, self.offset, self.friction,
-                                          self.body.id, cfg.body_thickness, cfg.body_query_radius], device=d)
+            wp.launch(K.body_contact, n, [self.x, self.x_prev, self.vgar, self.active, self.closing, self.near,
+                                          self.plane_p, self.plane_n, self.offset, self.friction, self.body.id,
+                                          cfg.body_thickness, cfg.body_query_radius], device=d)
             wp.launch(K.update_velocity, n, [self.x, self.x_prev, self.v, self.vgar, self.active, self.closing,
                                              damping, math.exp(-cfg.closing_damping * dt), cfg.max_speed, dt],
                       device=d)
@@ -187,7 +207,6 @@ class BatchSolver:
         """Simulate until every garment is done; returns the wall-clock seconds."""
         cfg = self.cfg
         max_frames = cfg.max_frames if max_frames is None else max_frames
-        self.load()
         t0 = time.perf_counter()
         deadline = t0 + cfg.max_time if deadline is None else deadline
         frame = 0
@@ -218,10 +237,8 @@ class BatchSolver:
         return time.perf_counter() - t0
 
     def load(self):
-        """Compile and load the kernels (outside the timed run; cached on disk after the first time)."""
-        for k in (K.integrate, K.solve_distance, K.hold_attached, K.self_contact, K.apply_dx, K.body_contact,
-                  K.update_velocity, K.frame_stats, K.stitch_gaps, K.zero_stats):
-            wp.load_module(k.module, device=self.device)
+        """Compile and load the kernels (cached on disk after the first time)."""
+        wp.load_module(K.integrate.module, device=self.device)
 
     def _advance(self, g: int, s: GarmentState, frame: int, st: np.ndarray) -> bool:
         """Move garment g through its phases after a frame; True when a switch changed."""
@@ -242,6 +259,14 @@ class BatchSolver:
             if frame >= cfg.zero_gravity_frames and (closed or stalled or frame >= cfg.max_closing_frames):
                 s.closing_frames = frame
                 s.phase = "held" if s.has_attachments else "free"
+                if s.has_attachments:
+                    # hold the labelled seams at the height the sewing left them: holding them at
+                    # their flat-pattern height would keep a seam open between two labelled edges
+                    # placed at different heights
+                    a, b = self.starts[g], self.starts[g + 1]
+                    ty = self.target_y.numpy().copy()
+                    ty[a:b] = self.x.numpy()[a:b, 1]
+                    self.target_y.assign(ty)
                 self.h_closing[g], self.h_gravity[g], self.h_friction[g] = 0, 1.0, cfg.friction
                 self.h_attach[g] = 1 if s.has_attachments else 0
                 return True
@@ -266,11 +291,9 @@ class BatchSolver:
         return True
 
     def _strain_ok(self, g: int) -> bool:
-        x = self.x.numpy()
-        sel = self.vgar_np[self.rest_edges[:, 0]] == g
-        e = self.rest_edges[sel]
-        ln = np.linalg.norm(x[e[:, 0]] - x[e[:, 1]], axis=1)
-        return bool(np.all(ln <= self.cfg.explosion_strain * np.maximum(self.edge_rest[sel], 1e-6)))
+        a, b = self.starts[g], self.starts[g + 1]
+        c = self.cloths[g]
+        return torn_edges(self.x.numpy()[a:b], c.edges, c.edge_rest, self.cfg) <= self.cfg.explosion_edges * len(c.edges)
 
     # ------------------------------------------------------------ measurements
     def measure(self) -> list[dict]:
@@ -298,6 +321,7 @@ class BatchSolver:
             xg = x[a:b] - self.offsets[g]
             ln = np.linalg.norm(xg[c.edges[:, 0]] - xg[c.edges[:, 1]], axis=1)
             ratio = ln / np.maximum(c.edge_rest, 1e-9)
+            torn = torn_edges(xg, c.edges, c.edge_rest, self.cfg)
             gaps = np.linalg.norm(xg[c.seam_pairs[:, 0]] - xg[c.seam_pairs[:, 1]], axis=1) if len(c.seam_pairs) else np.zeros(1)
             sdg = sd[a:b]
             inside = sdg < 0
@@ -309,7 +333,8 @@ class BatchSolver:
                 penetrating_vertices=int(inside.sum()),
                 max_penetration_cm=float(-sdg.min()) if inside.any() else 0.0,
                 min_body_distance_cm=float(sdg.min()) if finite else float("nan"),
-                max_strain=float(ratio.max() - 1.0) if finite else float("inf"),
+                max_strain=float(ratio.max() - 1.0) if finite else float("inf"), torn_edges=torn,
+                n_edges=len(c.edges),
                 mean_strain=float(np.abs(ratio - 1.0).mean()) if finite else float("inf"),
             ))
         return out

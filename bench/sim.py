@@ -1,0 +1,147 @@
+"""Drape benchmark: the full protocol (60 fps, 10 substeps, ≤ 2400 frames, early static stop) on
+GarmentCode's mean_all body, one garment at a time (per-garment latency) and/or several garments
+per solve (throughput). Prints one row per garment and a summary table (success rate, failure
+labels, median / p90 seconds per garment, garments per second).
+
+    python bench/sim.py --device cuda                       # the 164 shared specs, sequential
+    python bench/sim.py --device cuda --batch 16 --mode batched
+    python bench/sim.py --device cpu --limit 4 --resolution 2   # a small CPU subset
+
+Inputs: the shared GarmentCode specs (../shared/data/garmentcode, encoded in memory) or, with
+--garments, GSL documents (files or folders). Body: --body (default the shared mean_all.obj)."""
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+SHARED = ROOT.parent / "shared" / "data" / "garmentcode"
+
+
+def load_garments(paths: list[str], limit: int | None):
+    """(name, Garment or Exception) pairs."""
+    out = []
+    if paths:
+        from gslc.parse import read_file
+
+        files = []
+        for p in map(Path, paths):
+            files += sorted(p.glob("*.gsl.json")) if p.is_dir() else [p]
+        for f in files[:limit]:
+            res = read_file(f)
+            out.append((f.name.removesuffix(".gsl.json"), res.garment if res.garment is not None
+                        else ValueError("; ".join(d.message for d in res.diagnostics[:3]))))
+        return out
+    from gslc.codec.garmentcode import encode
+
+    specs = sorted(SHARED.glob("sampled/*/*_specification.json")) + sorted(SHARED.glob("patterns/*_specification.json"))
+    if not specs:
+        sys.exit(f"no specs under {SHARED}: pass --garments")
+    for p in specs[:limit]:
+        g, diags = encode(json.loads(p.read_text()))
+        out.append((p.name.removesuffix("_specification.json"), g if g is not None else ValueError(str(diags[:1]))))
+    return out
+
+
+def lower_all(garments, resolution):
+    from gslc.lower import lower
+
+    meshes, t = [], time.perf_counter()
+    for name, g in garments:
+        try:
+            meshes.append(g if isinstance(g, Exception) else lower(g, resolution=resolution, merge=False))
+        except Exception as e:  # reported as a `crashes` result by the simulator
+            meshes.append(e)
+    return meshes, time.perf_counter() - t
+
+
+def pct(xs, q):
+    xs = sorted(xs)
+    return xs[min(len(xs) - 1, int(round(q / 100 * (len(xs) - 1))))] if xs else float("nan")
+
+
+def summary(title, results, wall):
+    n = len(results)
+    ok = sum(r.success for r in results)
+    labels = collections.Counter(r.label for r in results if not r.success)
+    times = [r.time_s for r in results if r.frames > 0]
+    frames = [r.frames for r in results if r.frames > 0]
+    print(f"\n{title}")
+    print("| garments | success | failures | median s/garment | p90 s/garment | median frames | wall s | garments/s |")
+    print("|---|---|---|---|---|---|---|---|")
+    fails = ", ".join(f"{k} {v}" for k, v in labels.most_common()) or "none"
+    print(f"| {n} | {ok}/{n} ({100 * ok / max(n, 1):.1f}%) | {fails} | {statistics.median(times) if times else 0:.2f} | "
+          f"{pct(times, 90):.2f} | {statistics.median(frames) if frames else 0:.0f} | {wall:.1f} | {n / wall:.2f} |")
+    return dict(title=title, n=n, success=ok, failures=dict(labels), median_s=statistics.median(times) if times else None,
+                p90_s=pct(times, 90), median_frames=statistics.median(frames) if frames else None, wall_s=wall,
+                garments_per_s=n / wall)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--garments", nargs="*", default=[], help="GSL documents or folders (default: the shared specs)")
+    ap.add_argument("--body", default=str(SHARED / "bodies" / "mean_all.obj"))
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--resolution", type=float, default=1.0)
+    ap.add_argument("--frames", type=int, default=None, help="frame limit (default: the protocol's 2400)")
+    ap.add_argument("--limit", type=int, default=None, help="first N garments only")
+    ap.add_argument("--batch", type=int, default=16, help="garments per solve in batched mode")
+    ap.add_argument("--mode", choices=("sequential", "batched", "both"), default="sequential")
+    ap.add_argument("--json", help="write the per-garment reports and summaries here")
+    args = ap.parse_args()
+
+    from gslc.sim import SimConfig, drape_many, load_body, resolve_device
+
+    device = resolve_device(args.device)
+    body = load_body(args.body)
+    garments = load_garments(args.garments, args.limit)
+    meshes, t_lower = lower_all(garments, args.resolution)
+    names = [n for n, _ in garments]
+    cfg = SimConfig()
+    import warp as wp
+
+    card = wp.get_device(device).name
+    print(f"{len(garments)} garments at {args.resolution:g} cm on {Path(args.body).name}; device {device} ({card}); "
+          f"{platform.machine()}, Python {platform.python_version()}, warp {wp.__version__}; "
+          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
+    print(f"lowering: {t_lower:.1f} s for all ({t_lower / max(len(garments), 1) * 1e3:.0f} ms each, not in the times below)")
+    t = time.perf_counter()
+    drape_many(meshes[:1], body, SimConfig(max_frames=2), device, names[:1])  # compile/load the kernels
+    print(f"kernel load (compile if not cached) + 2-frame warm-up: {time.perf_counter() - t:.1f} s")
+    report = dict(device=device, card=card, resolution=args.resolution, summaries=[], garments={})
+    runs = []
+    if args.mode in ("sequential", "both"):
+        runs.append(("sequential (one garment per solve)", 1))
+    if args.mode in ("batched", "both"):
+        runs.append((f"batched ({args.batch} garments per solve)", args.batch))
+    for title, batch in runs:
+        print(f"\n{'garment':24} {'V':>6} {'label':24} {'frames':>6} {'s':>7} {'body x':>6} {'self x':>6} "
+              f"{'gap mm':>6} {'pen mm':>6}")
+        t = time.perf_counter()
+        results = []
+        for b in range(0, len(meshes), batch):
+            part = drape_many(meshes[b:b + batch], body, cfg, device, names[b:b + batch], batch_size=batch,
+                              max_frames=args.frames)
+            for r in part:
+                print(f"{r.name[:24]:24} {r.n_vertices:6d} {r.label:24} {r.frames:6d} {r.time_s:7.2f} "
+                      f"{r.body_intersections:6d} {r.self_intersections:6d} {10 * r.max_stitch_gap_cm:6.1f} "
+                      f"{10 * r.max_penetration_cm:6.1f}", flush=True)
+            results += part
+        wall = time.perf_counter() - t
+        report["summaries"].append(summary(title, results, wall))
+        report["garments"][title] = [r.to_dict() for r in results]
+    if args.json:
+        from gslc.fileio import atomic_write_text
+
+        atomic_write_text(args.json, json.dumps(report, indent=1, default=float))
+
+
+if __name__ == "__main__":
+    main()
