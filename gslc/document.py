@@ -21,6 +21,7 @@ COORD_DECIMALS = 2  # vertices, samples, translations, rotations, scale, w_ref
 PARAM_DECIMALS = 5  # relative curve parameters (Bézier controls, arc sagitta)
 SUPPORTED_VERSIONS = ("1.0",)
 MAX_ABS_COORD = 1e6  # GSL409 beyond this (text units)
+MAX_SAMPLES = 64  # N_s: more samples per curved edge would only bloat the text (GSL106 beyond)
 
 META_KEYS = ("version", "scale", "w_ref", "samples", "panel_count", "stitch_count")
 PANEL_KEYS = ("id", "name", "label", "side", "translation", "rotation", "vertices", "edges")
@@ -185,7 +186,7 @@ class _Reader:
                      help="run `gslc fmt` to round it")
         return x
 
-    def integer(self, v, path, what, lo=None) -> int | None:
+    def integer(self, v, path, what, lo=None, hi=None) -> int | None:
         if isinstance(v, bool) or not isinstance(v, int):
             if isinstance(v, float) and v.is_integer():
                 self.err("GSL102", f"{what} must be an integer, found {v!r}", path)
@@ -194,6 +195,9 @@ class _Reader:
             return None
         if lo is not None and v < lo:
             self.err("GSL106", f"{what} must be >= {lo}, found {v}", path)
+            return None
+        if hi is not None and v > hi:
+            self.err("GSL106", f"{what} must be <= {hi}, found {v}", path)
             return None
         return v
 
@@ -327,7 +331,7 @@ def _read_meta(r: _Reader, v):
     scale = _positive(r, r.field(o, "scale", p, "meta"), p + ("scale",), "meta.scale")
     w_ref = _positive(r, r.field(o, "w_ref", p, "meta"), p + ("w_ref",), "meta.w_ref")
     ns = r.field(o, "samples", p, "meta")
-    ns = r.integer(ns, p + ("samples",), "meta.samples", lo=1) if ns is not None else None
+    ns = r.integer(ns, p + ("samples",), "meta.samples", lo=1, hi=MAX_SAMPLES) if ns is not None else None
     pc = r.field(o, "panel_count", p, "meta")
     pc = r.integer(pc, p + ("panel_count",), "meta.panel_count", lo=0) if pc is not None else None
     sc = r.field(o, "stitch_count", p, "meta")

@@ -15,7 +15,7 @@ from gslc.diagnostics import CODES, Severity
 from gslc.edit import curve, scale, spread
 from gslc.format import format_source
 from gslc.lint import lint_text
-from gslc.testing import garments, mutated_documents
+from gslc.testing import documents, garments, mutated_documents
 
 from conftest import ROOT, example_paths
 
@@ -101,3 +101,48 @@ def test_printing_is_deterministic_across_processes():
     assert len(outs) == 1
     here = [hashlib.sha256(open(p, "rb").read()).hexdigest() for p in paths]
     assert outs.pop().strip() == str(here)
+
+
+@given(mutated_documents(max_panels=3))
+def test_repair_is_idempotent_and_its_output_passes_strict_lint(text):
+    from gslc.repair import repair_text
+
+    first = repair_text(text)
+    if first.text is None:
+        return  # nothing recoverable: the diagnostics say why
+    second = repair_text(first.text)
+    assert second.text == first.text
+    assert not lint_text(first.text).has_errors
+
+
+@given(garments(max_panels=3))
+def test_lowering_any_valid_garment(g):
+    from gslc.lower import lower
+
+    for merge in (True, False):
+        m = lower(g, resolution=2.0, merge=merge)
+        tri = m.vertices[m.faces]
+        area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1) / 2
+        assert (area > 1e-6).all()
+        assert len(np.unique(m.faces, axis=0)) == len(m.faces)
+        if not merge:
+            # every stitch sews its two edges vertex for vertex: seam pairs = Σ (segments + 1)
+            assert len(m.seam_pairs) >= len(g.stitches) * 2
+            a, b = m.seam_pairs.T
+            assert (m.vertex_panel[a] >= 0).all() and (m.vertex_panel[b] >= 0).all()
+
+
+@given(documents(max_panels=2), st.randoms(use_true_random=False))
+def test_streaming_agrees_with_the_full_parser_on_prefixes(text, rng):
+    from gslc.stream import StreamValidator
+
+    cuts = sorted(rng.sample(range(1, len(text)), min(15, len(text) - 1))) + [len(text)]
+    for cut in cuts:
+        v = StreamValidator()
+        v.feed(text[:cut])
+        assert v.syntax_ok, (cut, text[max(0, cut - 30):cut])
+    assert v.finish().garment == parse(text).garment
+    broken = text.replace('"panels"', '"panels" ]', 1)
+    v = StreamValidator()
+    v.feed(broken)
+    assert not v.syntax_ok and v.error_offset == broken.index('"panels" ]') + len('"panels" ')

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ..codec.garmentcode import encode, garment_to_spec
 from ..diagnostics import Severity, has_errors, make
-from ..document import print_gsl
+from ..document import MAX_SAMPLES, print_gsl
 from ..fileio import atomic_write_text
 from ..ir import DEFAULT_SAMPLES, DEFAULT_SCALE, Meta
 from ..parse import read_file
@@ -57,8 +57,8 @@ def _output_path(src: Path, args, n_inputs: int, out_suffix: str, in_suffix: str
 def run(name, args) -> int:
     if name == "roundtrip":
         return _roundtrip(args)
-    if name == "encode" and (args.scale <= 0 or args.samples < 1):
-        print("gslc encode: --scale must be > 0 and --samples >= 1", file=sys.stderr)
+    if name == "encode" and (args.scale <= 0 or not 1 <= args.samples <= MAX_SAMPLES):
+        print(f"gslc encode: --scale must be > 0 and --samples in 1..{MAX_SAMPLES}", file=sys.stderr)
         return 2
     pattern = ("*" + SPEC_SUFFIX,) if name == "encode" else ("*" + GSL_SUFFIX,)
     files, problems = expand_inputs(args.inputs, pattern)

@@ -35,6 +35,22 @@ def _check_stitches(garment: Garment) -> list[Diagnostic]:
             for k, s in enumerate(garment.stitches) if s.a not in edges or s.b not in edges]
 
 
+MAX_FACES = 4_000_000  # beyond this a mesh is a mistake (GarmentCode's largest at 1 cm: ~66k faces)
+
+
+def _check_size(garment: Garment, resolution: float) -> list[Diagnostic]:
+    """Refuse, before allocating anything, a mesh that would exceed MAX_FACES: quality triangles
+    of maximum area 0.6·resolution² average about a third of that."""
+    outline = sum(float(geometry.length(e, *p.edge_endpoints(i))) for p in garment.panels
+                  for i, e in enumerate(p.edges))
+    area = sum(abs(geometry.signed_area(geometry.panel_outline(p, 8))) for p in garment.panels)
+    faces = area / (0.2 * resolution ** 2) + 2 * outline / resolution
+    if not faces <= MAX_FACES:
+        return [make("GSL803", f"the mesh would have about {faces:.3g} faces at {resolution:g} cm "
+                               f"(limit {MAX_FACES:,})", (), help="use a coarser --resolution")]
+    return []
+
+
 def stitch_vertex_pairs(garment: Garment, boundaries: list[PanelBoundary],
                         offsets: np.ndarray) -> list[np.ndarray]:
     """Per stitch, the (n + 1, 2) global vertex pairs it sews: edge a's end meets edge b's start
@@ -81,7 +97,7 @@ def lower(garment: Garment, resolution: float = 1.0, merge: bool = True,
         raise ValueError(f"resolution must be > 0, not {resolution}")
     if rotation_order not in ROTATION_ORDERS:
         raise ValueError(f"rotation_order must be one of {ROTATION_ORDERS}, not {rotation_order!r}")
-    diags = _check_stitches(garment)
+    diags = _check_stitches(garment) + _check_size(garment, resolution)
     if diags:
         raise LoweringError(diags)
 

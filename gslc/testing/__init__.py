@@ -78,7 +78,8 @@ def garments(draw, max_panels: int = 5):
     meta = Meta(scale=draw(st.sampled_from((2.5, 1.0, 4.0))), samples=draw(st.integers(3, 10)))
     # a connected garment: every panel after the first is stitched to an earlier one by the
     # pair of free edges closest in length; then extra stitches between edges of similar length
-    # (within 10%); each edge in at most one stitch
+    # (within 10%) of different panels (darts need a real pattern's orientation); each edge in
+    # at most one stitch
     ends = [(p.name, i, geometry.length(e, *p.edge_endpoints(i))) for p in ps for i, e in enumerate(p.edges)]
     used, stitches = set(), []
 
@@ -94,7 +95,7 @@ def garments(draw, max_panels: int = 5):
         stitch(a, b)
     for _ in range(draw(st.integers(0, 4))):
         a = draw(st.sampled_from(ends))
-        partners = [b for b in ends if b[:2] != a[:2] and abs(b[2] - a[2]) <= 0.1 * max(a[2], b[2])
+        partners = [b for b in ends if b[0] != a[0] and abs(b[2] - a[2]) <= 0.1 * max(a[2], b[2])
                     and b[:2] not in used and a[:2] not in used]
         if partners:
             stitch(a, draw(st.sampled_from(partners)))
