@@ -27,6 +27,7 @@ COMMANDS = {
     "conformance": "conformance",
     "lower": "lower",
     "render": "render",
+    "sim": "sim",
 }
 
 EXIT_OK, EXIT_DIAGNOSTICS, EXIT_USAGE = 0, 1, 2

@@ -284,11 +284,12 @@ def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int]
 def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
                  closing: wp.array[int], near: wp.array[int], plane_p: wp.array[wp.vec3],
                  plane_n: wp.array[wp.vec3], offset: wp.array[wp.vec3], friction: wp.array[float],
-                 body: wp.uint64, thickness: float, radius: float):
+                 body: wp.uint64, exact: int, thickness: float, radius: float):
     """Push vertices out to `thickness` above the body with position-based Coulomb friction: the
     tangential motion of this substep is cancelled up to `friction` × the push-out depth. The body
-    is the tangent plane from body_planes, except while a garment's stitches close: its panels then
-    sweep several centimetres a frame around shoulders and hips, so every substep asks the BVH."""
+    is the tangent plane from body_planes, except with `exact` and while a garment's stitches close
+    (its panels then sweep several centimetres a frame around shoulders and hips): then every
+    substep asks the BVH."""
     i = wp.tid()
     g = vgar[i]
     if active[g] == 0:
@@ -297,7 +298,7 @@ def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array
     p = x[i] - o
     n = plane_n[i]
     c = plane_p[i]
-    if closing[g] != 0:
+    if closing[g] != 0 or exact != 0:
         q = wp.mesh_query_point_sign_normal(body, p, radius)
         if not q.result:
             return

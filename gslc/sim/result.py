@@ -15,10 +15,11 @@ TIMEOUT = "timeout"  # wall-clock limit reached
 NAN = "nan"  # non-finite positions
 EXPLOSION = "explosion"  # the mesh tore apart (edges far beyond their rest length)
 STITCHES_OPEN = "stitches_open"  # sewn vertices still apart at the end (unmerged seams only)
+FELL_OFF = "fell_off"  # the garment slid down the body after sewing (e.g. a top caught at the feet)
 LABELS = (SUCCESS, STATIC_EQUILIBRIUM, BODY_INTERSECTION, SELF_INTERSECTION, CRASHES, TIMEOUT, NAN, EXPLOSION,
-          STITCHES_OPEN)
+          STITCHES_OPEN, FELL_OFF)
 # when several failures apply, `label` is the first of them in this order
-PRECEDENCE = (CRASHES, NAN, EXPLOSION, TIMEOUT, STITCHES_OPEN, STATIC_EQUILIBRIUM, BODY_INTERSECTION,
+PRECEDENCE = (CRASHES, NAN, EXPLOSION, TIMEOUT, STITCHES_OPEN, FELL_OFF, STATIC_EQUILIBRIUM, BODY_INTERSECTION,
               SELF_INTERSECTION)
 
 
@@ -40,6 +41,7 @@ class SimConfig:
     attachment_labels: tuple[str, ...] = ("lower_interface", "right_collar", "left_collar", "strapless_top")
     body_thickness: float = 0.3  # cm kept between cloth and body (GarmentCode: 0.25)
     body_query_radius: float = 2.0  # cm: how deep inside the body a vertex is still found
+    body_planes: bool = True  # substeps collide with per-frame tangent planes (False: a BVH query each)
     frame_margin: float = 1.0  # cm a vertex may move in a frame: reach of the once-a-frame broad phases
     self_thickness: float = 0.3  # cm between cloth layers
     self_collision: bool = True
@@ -60,6 +62,7 @@ class SimConfig:
     explosion_strain: float = 3.0  # an edge longer than this × its rest length (and by > 1 cm) is torn ...
     explosion_edges: float = 0.002  # ... and more than this share of torn edges is an explosion
     max_time: float = 600.0  # s of wall-clock per run (GarmentCode max_sim_time)
+    max_drop: float = 20.0  # cm the garment's median height may sink after sewing before it "fell off"
 
     @property
     def dt(self) -> float:
@@ -91,6 +94,7 @@ class DrapeResult:
     penetrating_vertices: int = 0  # vertices inside the body
     max_penetration_cm: float = 0.0  # deepest of them
     min_body_distance_cm: float = 0.0
+    drop_cm: float = 0.0  # how far the garment's median height sank from the end of sewing to the end
     max_strain: float = 0.0  # largest edge length / rest length − 1 (tiny corner edges dominate it)
     torn_edges: int = 0  # edges stretched beyond explosion_strain × rest and by more than 1 cm
     mean_strain: float = 0.0  # mean |length / rest − 1|
@@ -113,6 +117,8 @@ def classify(r: DrapeResult, cfg: SimConfig, merged: bool) -> None:
         fails.append(EXPLOSION)
     if not merged and r.max_stitch_gap_cm > cfg.max_stitch_gap:
         fails.append(STITCHES_OPEN)
+    if r.drop_cm > cfg.max_drop:
+        fails.append(FELL_OFF)
     if r.body_intersections > cfg.max_body_intersections:
         fails.append(BODY_INTERSECTION)
     if r.self_intersections > cfg.max_self_intersections:

@@ -39,6 +39,7 @@ class GarmentState:
     has_seams: bool
     has_attachments: bool
     phase: str = "closing"  # closing → held (attachments on) → free → done
+    sewn_height: float | None = None  # median vertex height when sewing ended
     best_gap: float = float("inf")
     best_gap_frame: int = 0
     closing_frames: int = 0
@@ -177,7 +178,8 @@ class BatchSolver:
                 wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, 1.0 - cfg.self_friction], device=d)
             wp.launch(K.body_contact, n, [self.x, self.x_prev, self.vgar, self.active, self.closing, self.near,
                                           self.plane_p, self.plane_n, self.offset, self.friction, self.body.id,
-                                          cfg.body_thickness, cfg.body_query_radius], device=d)
+                                          0 if cfg.body_planes else 1, cfg.body_thickness, cfg.body_query_radius],
+                      device=d)
             wp.launch(K.update_velocity, n, [self.x, self.x_prev, self.v, self.vgar, self.active, self.closing,
                                              damping, math.exp(-cfg.closing_damping * dt), cfg.max_speed, dt],
                       device=d)
@@ -259,11 +261,12 @@ class BatchSolver:
             if frame >= cfg.zero_gravity_frames and (closed or stalled or frame >= cfg.max_closing_frames):
                 s.closing_frames = frame
                 s.phase = "held" if s.has_attachments else "free"
+                a, b = self.starts[g], self.starts[g + 1]
+                s.sewn_height = float(np.median(self.x.numpy()[a:b, 1]))
                 if s.has_attachments:
                     # hold the labelled seams at the height the sewing left them: holding them at
                     # their flat-pattern height would keep a seam open between two labelled edges
                     # placed at different heights
-                    a, b = self.starts[g], self.starts[g + 1]
                     ty = self.target_y.numpy().copy()
                     ty[a:b] = self.x.numpy()[a:b, 1]
                     self.target_y.assign(ty)
@@ -326,6 +329,8 @@ class BatchSolver:
             sdg = sd[a:b]
             inside = sdg < 0
             finite = np.isfinite(xg).all()
+            sewn_height = self.states[g].sewn_height
+            drop = sewn_height - float(np.median(xg[:, 1])) if sewn_height is not None and finite else 0.0
             out.append(dict(
                 vertices=xg, body_intersections=int(bh[g]), self_intersections=int(sh[g]),
                 max_stitch_gap_cm=float(gaps.max()) if finite else float("inf"),
@@ -333,7 +338,7 @@ class BatchSolver:
                 penetrating_vertices=int(inside.sum()),
                 max_penetration_cm=float(-sdg.min()) if inside.any() else 0.0,
                 min_body_distance_cm=float(sdg.min()) if finite else float("nan"),
-                max_strain=float(ratio.max() - 1.0) if finite else float("inf"), torn_edges=torn,
+                drop_cm=drop, max_strain=float(ratio.max() - 1.0) if finite else float("inf"), torn_edges=torn,
                 n_edges=len(c.edges),
                 mean_strain=float(np.abs(ratio - 1.0).mean()) if finite else float("inf"),
             ))

@@ -1,0 +1,152 @@
+"""`gslc sim`: drape GSL garments on a body (docs/simulation.md).
+
+One input: DIR/NAME.obj (the draped mesh) and DIR/NAME.sim.json (the report). Several inputs
+(files or folders): the same per garment, kept going past failures, plus DIR/summary.json and a
+summary table (success rate, failure labels) on stdout. Exit code 0 when every garment draped,
+1 when some failed, 2 on a usage or I/O error."""
+from __future__ import annotations
+
+import collections
+import json
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from ..diagnostics import Severity, has_errors
+from ..fileio import atomic_write_bytes, atomic_write_text
+from ._common import emit, expand_inputs
+
+HELP = {"sim": "drape GSL garment(s) on a body with the Warp cloth solver (CPU or CUDA)"}
+GSL_SUFFIX = ".gsl.json"
+
+
+def add_arguments(name, p):
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="GSL documents or folders of *.gsl.json")
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--body", metavar="FILE", help="body mesh (OBJ, or what trimesh reads); "
+                                                  "default: the built-in procedural mannequin")
+    p.add_argument("--body-units", default="m", choices=("m", "dm", "cm", "mm"),
+                   help="units of --body (default m, like GarmentCode's mean_all.obj)")
+    p.add_argument("--up-axis", default="y", choices=("y", "z"), help="up axis of --body (default y)")
+    p.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N (default cpu)")
+    p.add_argument("--frames", type=int, default=None, help="frame limit (default: the protocol's 2400)")
+    p.add_argument("--resolution", type=float, default=1.0, help="mesh edge length in cm (default 1)")
+    p.add_argument("--batch", type=int, default=1, metavar="N",
+                   help="garments simulated together in one solve (GPU throughput; default 1)")
+    p.add_argument("--format", default="obj", choices=("obj", "ply", "glb"), help="draped mesh format")
+    p.add_argument("--quiet", "-q", action="store_true", help="no per-garment lines on stderr")
+
+
+def _stem(path: Path) -> str:
+    return path.name[: -len(GSL_SUFFIX)] if path.name.endswith(GSL_SUFFIX) else path.stem
+
+
+def _lower_file(path: Path, resolution: float):
+    """The unmerged BoxMesh of a GSL file, or an Exception saying why not (printed diagnostics)."""
+    from ..lower import LoweringError, lower
+    from ..parse import read_file
+
+    res = read_file(path)
+    diags = [d for d in res.diagnostics if d.severity is not Severity.INFO]
+    if res.garment is None or has_errors(diags):
+        emit([d for d in diags if d.severity is Severity.ERROR], "text", {res.filename: res.text}, sys.stderr)
+        return ValueError(f"{path.name}: not a valid GSL document")
+    try:
+        return lower(res.garment, resolution=resolution, merge=False)
+    except (LoweringError, ValueError) as e:
+        return e
+
+
+def _summary(results) -> str:
+    n, ok = len(results), sum(r.success for r in results)
+    labels = collections.Counter(r.label for r in results if not r.success)
+    lines = ["| garments | success | rate | failures |", "|---|---|---|---|",
+             f"| {n} | {ok} | {100 * ok / max(n, 1):.1f}% | "
+             f"{', '.join(f'{k} {v}' for k, v in labels.most_common()) or 'none'} |", "",
+             "| garment | label | frames | s | body x | self x | stitch gap mm | penetration mm |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| {r.name} | {r.label} | {r.frames} | {r.time_s:.2f} | {r.body_intersections} | "
+                     f"{r.self_intersections} | {10 * r.max_stitch_gap_cm:.1f} | {10 * r.max_penetration_cm:.1f} |")
+    return "\n".join(lines)
+
+
+def run(name, args) -> int:
+    problems = []
+    if not args.resolution > 0:
+        problems.append("--resolution must be > 0")
+    if args.frames is not None and args.frames < 1:
+        problems.append("--frames must be ≥ 1")
+    if args.batch < 1:
+        problems.append("--batch must be ≥ 1")
+    files, missing = expand_inputs(args.inputs, ("*" + GSL_SUFFIX,))
+    problems += missing
+    stems = [_stem(f) for f in files]
+    problems += [f"two inputs would both write {s}.*" for s in sorted({s for s in stems if stems.count(s) > 1})]
+    if problems:
+        for pr in problems:
+            print(f"gslc sim: {pr}", file=sys.stderr)
+        return 2
+    try:
+        from .. import sim
+    except ImportError as e:
+        print(f"gslc sim: needs warp-lang ({e}); install with `pip install -e '.[sim]'`", file=sys.stderr)
+        return 2
+    try:
+        device = sim.resolve_device(args.device)
+        body = sim.load_body(args.body, args.body_units, args.up_axis) if args.body else sim.mannequin()
+    except (OSError, ValueError) as e:
+        print(f"gslc sim: {e}", file=sys.stderr)
+        return 2
+
+    meshes = [_lower_file(f, args.resolution) for f in files]
+    tty = sys.stderr.isatty() and not args.quiet
+    current = {"name": ""}
+
+    def progress(frame, active):
+        if tty and frame % 10 == 0:
+            sys.stderr.write(f"\r{current['name'][:40]:<40} frame {frame:5d}, {active} simulating")
+            sys.stderr.flush()
+
+    out_dir = Path(args.output)
+    results, t0 = [], time.perf_counter()
+    for b in range(0, len(files), args.batch):
+        part = slice(b, b + args.batch)
+        current["name"] = stems[b] if args.batch == 1 else f"garments {b + 1}-{min(b + args.batch, len(files))}"
+        batch = sim.drape_many(meshes[part], body, None, device, stems[part], batch_size=args.batch,
+                               max_frames=args.frames, progress=progress)
+        if tty:
+            sys.stderr.write("\r" + " " * 70 + "\r")
+        for mesh, r in zip(meshes[part], batch):
+            try:
+                if r.vertices is not None:
+                    atomic_write_bytes(out_dir / f"{r.name}.{args.format}",
+                                       _mesh_bytes(replace(mesh, vertices=r.vertices), args.format, r))
+                atomic_write_text(out_dir / f"{r.name}.sim.json", json.dumps(r.to_dict(), indent=1) + "\n")
+            except OSError as e:
+                print(f"gslc sim: cannot write {e.filename or out_dir}: {e.strerror or e}", file=sys.stderr)
+                return 2
+            if not args.quiet:
+                more = f" ({r.detail})" if r.detail else ""
+                print(f"{r.name}: {r.label} after {r.frames} frames, {r.time_s:.1f} s{more}", file=sys.stderr)
+            results.append(r)
+    if len(files) > 1:
+        table = _summary(results)
+        print(table)
+        summary = dict(garments=len(results), success=sum(r.success for r in results), device=device,
+                       wall_s=time.perf_counter() - t0, labels=dict(collections.Counter(r.label for r in results)),
+                       results=[r.to_dict() for r in results])
+        try:
+            atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=1) + "\n")
+            atomic_write_text(out_dir / "summary.md", table + "\n")
+        except OSError as e:
+            print(f"gslc sim: cannot write {e.filename or out_dir}: {e.strerror or e}", file=sys.stderr)
+            return 2
+    return 0 if all(r.success for r in results) else 1
+
+
+def _mesh_bytes(mesh, fmt, r) -> bytes:
+    from ..lower.export import mesh_bytes
+
+    return mesh_bytes(mesh, fmt, f"gslc sim: {r.label}, {r.frames} frames on {r.device}")

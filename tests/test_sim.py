@@ -1,0 +1,282 @@
+"""Cloth simulation (gslc.sim) on the CPU: small meshes triangulated here, the bundled skirt and
+shirt at a coarse resolution on GarmentCode's mean_all body, broken garments, the CLI. GPU tests
+are marked `gpu` and skip without CUDA. Warp compiles the kernels once (~10 s, cached in
+~/.cache/warp)."""
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+wp = pytest.importorskip("warp")
+
+from gslc.boxmesh import BoxMesh  # noqa: E402
+from gslc.ir import EdgeRef, Stitch  # noqa: E402
+from gslc.parse import read_file  # noqa: E402
+from gslc.sim import LABELS, SimConfig, drape, drape_many, load_body, mannequin  # noqa: E402
+from gslc.sim.body import Body  # noqa: E402
+from gslc.sim.cloth import STITCH, build_cloth, colour_constraints  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+SKIRT = ROOT / "examples" / "rand_FPSMHLZATP.gsl.json"  # skirt with a waistband
+SHIRT = ROOT / "examples" / "rand_51JWFTSYE7.gsl.json"  # sleeveless shirt
+RES = 3.0  # cm: coarse, for the CI budget
+FRAMES = 700
+CFG = SimConfig()
+
+
+def has_cuda() -> bool:
+    from gslc.sim import available_devices
+
+    return any(d.startswith("cuda") for d in available_devices())
+
+
+def lowered(path, resolution=RES):
+    from gslc.lower import lower
+
+    return lower(read_file(path).garment, resolution=resolution, merge=False)
+
+
+# ---------------------------------------------------------------- a scene triangulated here
+
+def rect_panel(w, h, res):
+    """A w × h rectangle meshed with `triangle`, boundary vertices first (counter-clockwise from
+    the origin), and the index ranges of its four sides."""
+    import triangle
+
+    nx, ny = max(2, round(w / res)), max(2, round(h / res))
+    b = np.concatenate([
+        np.stack([np.linspace(0, w, nx + 1), np.zeros(nx + 1)], 1)[:-1],
+        np.stack([np.full(ny + 1, w), np.linspace(0, h, ny + 1)], 1)[:-1],
+        np.stack([np.linspace(w, 0, nx + 1), np.full(nx + 1, h)], 1)[:-1],
+        np.stack([np.zeros(ny + 1), np.linspace(h, 0, ny + 1)], 1)[:-1]])
+    seg = np.stack([np.arange(len(b)), (np.arange(len(b)) + 1) % len(b)], 1)
+    t = triangle.triangulate({"vertices": b, "segments": seg}, f"pq30a{0.5 * res * res:.4f}Y")
+    sides = {"right": np.arange(nx, nx + ny + 1), "left": np.r_[np.arange(2 * nx + ny, len(b)), 0],
+             "top": np.arange(nx + ny, 2 * nx + ny + 1)}
+    return t["vertices"], t["triangles"], sides
+
+
+def tube(w=60.0, h=40.0, y0=75.0, z=20.0, res=2.0) -> BoxMesh:
+    """Front (+z) and back (−z) rectangles sewn along both vertical sides (unmerged), top edge
+    labelled `lower_interface`: a tube skirt around the hips."""
+    v2, f, sides = rect_panel(w, h, res)
+    nv = len(v2)
+    verts, faces, rest = [], [], []
+    for k, zz in enumerate((z, -z)):
+        verts.append(np.stack([v2[:, 0] - w / 2, v2[:, 1] + y0, np.full(nv, zz)], 1))
+        ff = f if zz > 0 else f[:, ::-1]  # both panels counter-clockwise seen from outside
+        faces.append(ff + k * nv)
+        rest.append(v2[ff])
+    label = np.full(2 * nv, -1)
+    label[sides["top"]] = label[sides["top"] + nv] = 0
+    pairs = np.concatenate([np.stack([s, s + nv], 1) for s in (sides["right"], sides["left"])])
+    return BoxMesh(np.concatenate(verts), np.concatenate(faces), np.concatenate(rest), np.concatenate([v2, v2]),
+                   np.repeat([0, 1], nv), np.repeat([0, 1], len(f)), label, pairs, ("front", "back"),
+                   ("lower_interface",), merged=False, resolution=res)
+
+
+def box_body(size=(36.0, 60.0, 24.0), center=(0.0, 95.0, 0.0)) -> Body:
+    import trimesh
+
+    m = trimesh.creation.box(extents=size)
+    return Body(np.asarray(m.vertices) + center, np.asarray(m.faces, dtype=np.int64), "box")
+
+
+# ---------------------------------------------------------------- bodies
+
+def test_mannequin_is_closed_outward_and_sized_like_mean_all():
+    import trimesh
+
+    b = mannequin()
+    m = trimesh.Trimesh(b.vertices, b.faces, process=False)
+    assert m.is_watertight and m.is_winding_consistent and m.volume > 0
+    lo, hi = b.bounds
+    assert lo[1] == pytest.approx(0.0, abs=1e-9) and hi[1] == pytest.approx(171.99, rel=0.02)
+    # torso girth (perimeter of the section's convex hull, arms left out) at the waist and hips
+    from scipy.spatial import ConvexHull
+
+    for y, girth in ((110.0, 84.33), (88.0, 103.48)):
+        seg = trimesh.intersections.mesh_plane(m, [0, 1, 0], [0, y, 0]).reshape(-1, 3)
+        torso = seg[np.abs(seg[:, 0]) < 25][:, [0, 2]]
+        assert ConvexHull(torso).area == pytest.approx(girth, rel=0.06)
+
+
+def test_mannequin_follows_measurements():
+    tall = mannequin({"height": 190.0, "waist": 100.0})
+    assert tall.bounds[1][1] == pytest.approx(190.0, rel=0.02)
+    assert tall.bounds[1][1] > mannequin().bounds[1][1]
+
+
+def test_load_body_units_and_up_axis(tmp_path):
+    path = tmp_path / "tri.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 2\nf 1 2 3\nf 1/1 3/1 4/1\n")
+    b = load_body(path, units="m", up_axis="y")
+    assert b.faces.tolist() == [[0, 1, 2], [0, 2, 3]]
+    assert b.vertices[3].tolist() == [0, 0, 200]
+    bz = load_body(path, units="cm", up_axis="z")  # z-up: (x, y, z) → (x, z, −y)
+    assert bz.vertices[3].tolist() == [0, 2, 0] and bz.vertices[2].tolist() == [0, 0, -1]
+    with pytest.raises(ValueError):
+        load_body(path, units="inch")
+
+
+def test_mean_all_loads_in_cm(body_obj):
+    b = load_body(body_obj)
+    assert b.bounds[1][1] == pytest.approx(171.99, abs=0.1) and b.bounds[0][1] == pytest.approx(0.0, abs=0.1)
+
+
+# ---------------------------------------------------------------- constraints
+
+def test_colouring_never_puts_two_constraints_on_one_vertex():
+    c = build_cloth(tube(), ("lower_interface",))
+    for k in range(c.n_colours):
+        ij = c.con_ij[c.colour_offsets[k]:c.colour_offsets[k + 1]].ravel()
+        assert len(np.unique(ij)) == len(ij)
+    # stitches come last, in colours of their own
+    kinds = c.con_kind
+    first_stitch = np.argmax(kinds == STITCH)
+    assert (kinds[first_stitch:] == STITCH).all() and first_stitch in c.colour_offsets
+    rng = np.random.default_rng(0)
+    ij = rng.integers(0, 50, size=(400, 2))
+    ij = ij[ij[:, 0] != ij[:, 1]]
+    col = colour_constraints(ij, 50)
+    for k in np.unique(col):
+        v = ij[col == k].ravel()
+        assert len(np.unique(v)) == len(v)
+
+
+def test_rest_lengths_come_from_the_flat_pattern():
+    m = tube(res=2.0)
+    c = build_cloth(m, ("lower_interface",))
+    flat = np.linalg.norm(m.uv[c.edges[:, 0]] - m.uv[c.edges[:, 1]], axis=1)
+    np.testing.assert_allclose(c.edge_rest, flat, rtol=1e-9)
+    assert (c.con_rest[c.con_kind == STITCH] == 0).all() and c.attached.sum() == 2 * 31
+
+
+# ---------------------------------------------------------------- drapes
+
+def test_tube_closes_around_a_box_and_stays_out_of_it():
+    r = drape(tube(), box_body(), device="cpu", name="tube", max_frames=400)
+    assert r.label in LABELS and r.frames > 0
+    assert r.max_stitch_gap_cm < 0.5
+    assert r.max_penetration_cm < CFG.body_thickness
+    assert r.body_intersections == 0
+    assert np.isfinite(r.vertices).all() and r.vertices.shape == (r.n_vertices, 3)
+    assert r.closing_frames >= CFG.zero_gravity_frames
+
+
+@pytest.fixture(scope="module")
+def mean_all(body_obj):
+    return load_body(body_obj)
+
+
+@pytest.fixture(scope="module")
+def skirt_and_shirt(mean_all):
+    return drape_many([lowered(SKIRT), lowered(SHIRT)], mean_all, CFG, "cpu", ["skirt", "shirt"],
+                      max_frames=FRAMES)
+
+
+def check_drape(r):
+    assert r.max_stitch_gap_cm < 0.5, r  # stitches closed: < 5 mm
+    assert r.max_penetration_cm < CFG.body_thickness, r  # nothing deeper in the body than the thickness
+    assert r.static or r.label == "static_equilibrium", r
+    assert r.body_intersections <= CFG.max_body_intersections
+    lo, hi = np.percentile(r.vertices[:, 1], [1, 99])
+    return lo, hi
+
+
+def test_skirt_drapes_on_mean_all(skirt_and_shirt):
+    r = skirt_and_shirt[0]
+    lo, hi = check_drape(r)
+    assert r.success, r
+    assert r.release_frame is not None  # the waistband was held, then let go
+    assert 95 < hi < 115 and lo < 30  # hangs from the waist towards the feet
+
+
+def test_shirt_is_sewn_and_labelled_truthfully(skirt_and_shirt):
+    r = skirt_and_shirt[1]
+    lo, hi = check_drape(r)
+    on_torso = 80 < lo and hi < 150
+    assert r.success == on_torso, r  # "success" only for a shirt still on the torso ...
+    if not on_torso:
+        assert r.label == "fell_off" and r.drop_cm > SimConfig().max_drop  # ... else it says it fell
+
+
+@pytest.mark.xfail(strict=True, reason="known: this boxy shirt's side seams close outside mean_all's A-pose arms "
+                                       "(no body-part collision filter yet), so it slides off once released")
+def test_shirt_stays_on_the_torso(skirt_and_shirt):
+    assert skirt_and_shirt[1].success
+
+
+def test_batch_matches_single_garments(mean_all, skirt_and_shirt):
+    both = drape_many([lowered(SKIRT), lowered(SHIRT)], mean_all, CFG, "cpu", ["skirt", "shirt"], batch_size=2,
+                      max_frames=FRAMES)
+    for solo, batched in zip(skirt_and_shirt, both):
+        assert batched.label == solo.label and batched.success == solo.success
+        # each garment back in the body's frame (not at its place in the batch row)
+        assert abs(np.median(batched.vertices[:, 0]) - np.median(solo.vertices[:, 0])) < 5.0
+        assert batched.max_stitch_gap_cm < 0.5
+
+
+def test_broken_garment_returns_a_failure_label(mean_all):
+    g = read_file(SHIRT).garment
+    # sew the front hem to the back collar: across the body, a seam that cannot close
+    front = next(p for p in g.panels if p.name == "left_ftorso")
+    back = next(p for p in g.panels if p.name == "right_btorso")
+    hem = int(np.argmin([(front.vertices[i][1] + front.vertices[(i + 1) % len(front.vertices)][1])
+                         for i in range(len(front.edges))]))
+    collar = next(i for i, e in enumerate(back.edges) if e.label == "right_collar")
+    bad = replace(g, stitches=g.stitches + (Stitch(EdgeRef(front.name, hem), EdgeRef(back.name, collar)),))
+    from gslc.lower import lower
+
+    r = drape(lower(bad, resolution=RES, merge=False), mean_all, device="cpu", name="broken", max_frames=300)
+    assert not r.success and r.label in LABELS and r.label != "success"
+    assert r.failures and r.label == r.failures[0]
+
+
+def test_unsimulatable_inputs_come_back_as_crashes(mean_all):
+    m = tube()
+    empty = replace(m, faces=np.zeros((0, 3), dtype=np.int64), face_rest=np.zeros((0, 3, 2)))
+    nan = replace(m, vertices=np.full_like(m.vertices, np.nan))
+    out = drape_many([empty, ValueError("could not lower"), nan], mean_all, CFG, "cpu", ["a", "b", "c"],
+                     max_frames=5)
+    assert [r.label for r in out] == ["crashes"] * 3
+    assert "could not lower" in out[1].detail and not any(r.success for r in out)
+
+
+# ---------------------------------------------------------------- command line
+
+def test_cli_sim_writes_mesh_report_and_summary(tmp_path):
+    from gslc.cli import main
+
+    bad = tmp_path / "bad.gsl.json"
+    bad.write_text('{"meta": {"version": "1.0"}, "panels": []')
+    out = tmp_path / "out"
+    rc = main(["sim", str(SHIRT), str(bad), "-o", str(out), "--resolution", "4", "--frames", "30", "-q"])
+    assert rc == 1  # not static after 30 frames, and one unreadable file: reported, not raised
+    report = json.loads((out / "rand_51JWFTSYE7.sim.json").read_text())
+    assert report["label"] in LABELS and report["frames"] == 30
+    assert (out / "rand_51JWFTSYE7.obj").read_text().count("\nv ") == report["n_vertices"]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["garments"] == 2 and summary["labels"].get("crashes") == 1
+
+
+def test_cli_sim_usage_errors(tmp_path, capsys):
+    from gslc.cli import main
+
+    assert main(["sim", str(tmp_path / "missing.gsl.json"), "-o", str(tmp_path)]) == 2
+    assert main(["sim", str(SHIRT), "-o", str(tmp_path), "--resolution", "0"]) == 2
+    assert main(["sim", str(SHIRT), "-o", str(tmp_path), "--body", str(tmp_path / "nobody.obj")]) == 2
+
+
+# ---------------------------------------------------------------- GPU
+
+@pytest.mark.gpu
+@pytest.mark.skipif(not has_cuda(), reason="needs CUDA")
+def test_cuda_drape_matches_cpu(mean_all, skirt_and_shirt):
+    r = drape(lowered(SKIRT), mean_all, CFG, device="cuda", name="skirt", max_frames=FRAMES)
+    check_drape(r)
+    assert r.label == skirt_and_shirt[0].label and r.device.startswith("cuda")
