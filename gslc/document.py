@@ -357,8 +357,9 @@ def _positive(r, v, path, what):
     if v is None:
         return None
     x = r.number(v, path, what, COORD_DECIMALS)
-    if x is not None and x <= 0:
-        r.err("GSL106", f"{what} must be positive, found {x:g}", path)
+    smallest = 10 ** -COORD_DECIMALS  # the text cannot hold a smaller positive value
+    if x is not None and round(x, COORD_DECIMALS) < smallest:
+        r.err("GSL106", f"{what} must be at least {smallest:g}, found {x:g}", path)
         return None
     return x
 

@@ -102,6 +102,10 @@ RECIPES = {
                   "a coordinate with five decimals (a warning)"),
     "stitch_order": (doc_recipe(SKIRT, lambda d: d["stitches"].reverse()), ["GSL202", "GSL303"],
                      "stitches in reverse order (warnings)"),
+    "tiny_scale": (doc_recipe(SKIRT, _set(lambda d: (d["meta"], "scale"), 0.001)), ["GSL106", "GSL301"],
+                   "σ below the smallest the text holds (found by bench/fuzz.py: fmt divided by zero)"),
+    "huge_samples": (doc_recipe(SKIRT, _set(lambda d: (d["meta"], "samples"), 10 ** 9)), ["GSL106"],
+                     "N_s of a billion (found by the property tests: repair ran out of memory)"),
     "orphan_panel": (doc_recipe(SKIRT, lambda d: (d.__setitem__("stitches", [s for s in d["stitches"] if 1 not in (
         s["from_panel_id"], s["to_panel_id"])]), d["meta"].__setitem__("stitch_count", len(d["stitches"])),
         [s.__setitem__("stitch_id", i + 1) for i, s in enumerate(d["stitches"])])), ["GSL502"],
