@@ -47,6 +47,22 @@ def main(argv: list[str]) -> int:
     return 0
 
 
+def _lower_stage(g, out: Path, name: str) -> list[tuple[str, Path]]:
+    """The box mesh at 1 cm: OBJ (unmerged panels, as `gslc lower` writes) and the NPZ sidecar."""
+    from .fileio import atomic_write_bytes
+    from .lower import lower
+    from .lower.export import mesh_bytes, npz_bytes
+
+    t = time.perf_counter()
+    mesh = lower(g, merge=False)
+    obj, npz = out / f"{name}.obj", out / f"{name}.boxmesh.npz"
+    atomic_write_bytes(obj, mesh_bytes(mesh, "obj", f"{name}, resolution 1 cm"))
+    atomic_write_bytes(npz, npz_bytes(mesh))
+    print(f"lower  {mesh.n_vertices} vertices, {mesh.n_faces} faces, {len(mesh.seam_pairs)} seam pairs "
+          f"({(time.perf_counter() - t) * 1e3:.0f} ms)")
+    return [("box mesh (OBJ)", obj), ("box mesh sidecar (NPZ)", npz)]
+
+
 def _render_stage(g, out: Path, name: str) -> list[tuple[str, Path]]:
     """Pictures: the 2D pattern sheet (SVG and PNG from one figure) and the box mesh from the
     front and the back (PNG)."""
@@ -66,7 +82,7 @@ def _render_stage(g, out: Path, name: str) -> list[tuple[str, Path]]:
 
 def _stages():
     """Later pipeline stages, in order (each returns [(description, path)])."""
-    return [_render_stage]
+    return [_lower_stage, _render_stage]
 
 
 if __name__ == "__main__":
