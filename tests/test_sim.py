@@ -79,7 +79,7 @@ def tube(w=60.0, h=40.0, y0=75.0, z=20.0, res=2.0) -> BoxMesh:
                    ("lower_interface",), merged=False, resolution=res)
 
 
-def box_body(size=(36.0, 60.0, 24.0), center=(0.0, 95.0, 0.0)) -> Body:
+def box_body(size=(30.0, 60.0, 20.0), center=(0.0, 95.0, 0.0)) -> Body:
     import trimesh
 
     m = trimesh.creation.box(extents=size)

@@ -284,7 +284,7 @@ def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int]
 def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
                  closing: wp.array[int], near: wp.array[int], plane_p: wp.array[wp.vec3],
                  plane_n: wp.array[wp.vec3], offset: wp.array[wp.vec3], friction: wp.array[float],
-                 body: wp.uint64, exact: int, thickness: float, radius: float):
+                 body: wp.uint64, sewn: wp.array[int], exact: int, thickness: float, radius: float):
     """Push vertices out to `thickness` above the body with position-based Coulomb friction: the
     tangential motion of this substep is cancelled up to `friction` × the push-out depth. The body
     is the tangent plane from body_planes, except with `exact` and while a garment's stitches close
@@ -321,6 +321,10 @@ def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array
     tangential = moved - n * wp.dot(moved, n)
     lt = wp.length(tangential)
     mu = friction[g]
+    if sewn[i] != 0:
+        # no friction on sewn vertices: it would cancel the stitch's own pull along the skin and
+        # hold a seam that is pressed onto the body (a snug waistband) open
+        mu = 0.0
     if lt > 0.0:
         if lt <= mu * depth:
             pn = pn - tangential

@@ -29,7 +29,7 @@ class SimConfig:
 
     fps: float = 60.0
     substeps: int = 10
-    iterations: int = 2  # constraint sweeps per substep
+    iterations: int = 6  # constraint sweeps per substep (2 let 1–1.5 cm garments stretch and slide off)
     max_frames: int = 2400
     zero_gravity_frames: int = 10  # gravity off at least this long ...
     max_closing_frames: int = 120  # ... and on once the stitches are closed, or after this many frames

@@ -113,6 +113,9 @@ class BatchSolver:
         self.con_kind = _wp(np.concatenate(kind).astype(np.int32) if kind else np.zeros(0, np.int32), int, d)
         self.lam = wp.zeros(len(self.con_rest), dtype=float, device=d)
         self.seam = _wp(seam.astype(np.int32), wp.vec2i, d)
+        sewn = np.zeros(len(x), np.int32)
+        sewn[seam.reshape(-1)] = 1
+        self.sewn = _wp(sewn, int, d)
         self.edges = _wp(edges.astype(np.int32), wp.vec2i, d)
         self.tri = _wp(faces.reshape(-1).astype(np.int32), int, d)
         self.partner_offsets = _wp(partner_offsets.astype(np.int32), int, d)
@@ -178,7 +181,7 @@ class BatchSolver:
                 wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, 1.0 - cfg.self_friction], device=d)
             wp.launch(K.body_contact, n, [self.x, self.x_prev, self.vgar, self.active, self.closing, self.near,
                                           self.plane_p, self.plane_n, self.offset, self.friction, self.body.id,
-                                          0 if cfg.body_planes else 1, cfg.body_thickness, cfg.body_query_radius],
+                                          self.sewn, 0 if cfg.body_planes else 1, cfg.body_thickness, cfg.body_query_radius],
                       device=d)
             wp.launch(K.update_velocity, n, [self.x, self.x_prev, self.v, self.vgar, self.active, self.closing,
                                              damping, math.exp(-cfg.closing_damping * dt), cfg.max_speed, dt],
