@@ -162,7 +162,17 @@ def by_arc_length(edge: Edge, p0, p1, segments: int) -> np.ndarray:
 
 
 def panel_outline(panel: Panel, n: int = 32) -> np.ndarray:
-    """Closed outline of a panel as a polygon (first point not repeated); curves get n steps."""
+    """Closed outline of a panel as a polygon (first point not repeated); curves get n steps.
+    Cached on the (immutable) panel: several passes ask for the same outline."""
+    cache = panel.__dict__.setdefault("_outline_cache", {})
+    if n not in cache:
+        outline = _panel_outline(panel, n)
+        outline.setflags(write=False)
+        cache[n] = outline
+    return cache[n]
+
+
+def _panel_outline(panel: Panel, n: int) -> np.ndarray:
     parts = []
     for i, e in enumerate(panel.edges):
         p0, p1 = panel.edge_endpoints(i)
