@@ -127,8 +127,11 @@ class BatchSolver:
         self.filter_distance = cfg.self_filter_edges * mean_edge
         self.cloth_mesh = wp.Mesh(points=self.x, indices=self.tri)
         self.body = wp.Mesh(points=_wp(body.vertices, wp.vec3, d), indices=_wp(body.faces.reshape(-1).astype(np.int32), int, d))
-        lo, hi = body.bounds
-        self.box_lo, self.box_hi = wp.vec3(*(lo - 100.0)), wp.vec3(*(hi + 100.0))
+        # "left the body's surroundings": 1 m beyond the body and the garments as placed
+        start = np.concatenate([c.positions for c in cloths])
+        lo = np.minimum(body.bounds[0], start.min(axis=0)) - 100.0
+        hi = np.maximum(body.bounds[1], start.max(axis=0)) + 100.0
+        self.box_lo, self.box_hi = wp.vec3(*lo), wp.vec3(*hi)
         # per-garment switches (host copies are the truth; uploaded when they change)
         self.h_active = np.ones(n, np.int32)
         self.h_gravity = np.zeros(n, np.float32)
