@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-EXAMPLE := examples/rand_51JWFTSYE7.gsl.json
+EXAMPLE := examples/rand_FPSMHLZATP.gsl.json
 DEMO_OUT := out/demo
 
 .PHONY: demo test bench clean
@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/python -m gslc.demo $(EXAMPLE) $(DEMO_OUT)
+	$(BIN)/python -m gslc.demo $(EXAMPLE) $(DEMO_OUT) --drape
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

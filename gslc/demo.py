@@ -1,6 +1,6 @@
 """`make demo`: the main job on a bundled example, end to end, printing where outputs went.
 
-    python -m gslc.demo examples/rand_51JWFTSYE7.gsl.json out/demo
+    python -m gslc.demo examples/rand_FPSMHLZATP.gsl.json out/demo --drape
 """
 from __future__ import annotations
 
@@ -16,8 +16,10 @@ from .lint import lint_file
 
 
 def main(argv: list[str]) -> int:
+    drape = "--drape" in argv
+    argv = [a for a in argv if a != "--drape"]
     if len(argv) != 2:
-        print("usage: python -m gslc.demo EXAMPLE.gsl.json OUTDIR", file=sys.stderr)
+        print("usage: python -m gslc.demo EXAMPLE.gsl.json OUTDIR [--drape]", file=sys.stderr)
         return 2
     src, out = Path(argv[0]), Path(argv[1])
     name = src.name.removesuffix(".gsl.json")
@@ -38,7 +40,7 @@ def main(argv: list[str]) -> int:
     atomic_write_text(spec_path, json.dumps(garment_to_spec(g), indent=1) + "\n")
     outputs.append(("GarmentCode specification (decode)", spec_path))
 
-    for stage in _stages():
+    for stage in _stages(drape):
         outputs.extend(stage(g, out, name))
 
     print("\noutputs:")
@@ -80,9 +82,45 @@ def _render_stage(g, out: Path, name: str) -> list[tuple[str, Path]]:
             ("box mesh, front and back (PNG)", box.paths[0])]
 
 
-def _stages():
+DRAPE_RESOLUTION = 3.0  # cm: coarse, so the CPU drape of the demo takes seconds
+DRAPE_FRAMES = 900
+
+
+def _drape_stage(g, out: Path, name: str) -> list[tuple[str, Path]]:
+    """Drape on the built-in mannequin on the CPU (no ../shared needed): the draped mesh, the
+    report, and a front/back picture with the body."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from .fileio import atomic_write_bytes
+    from .lower import lower
+    from .lower.export import mesh_bytes
+    from .render import render_mesh
+    from .render.mesh import Surface
+    from .sim import drape, mannequin
+
+    body = mannequin()
+    mesh = lower(g, resolution=DRAPE_RESOLUTION, merge=False)
+    r = drape(mesh, body, name=name, max_frames=DRAPE_FRAMES)
+    print(f"drape  {r.label} after {r.frames} frames ({r.time_s:.1f} s on {r.device}); max stitch gap "
+          f"{r.max_stitch_gap_cm * 10:.1f} mm, {r.penetrating_vertices} vertices inside the body")
+    report = out / f"{name}.sim.json"
+    atomic_write_text(report, json.dumps(r.to_dict(), indent=1) + "\n")
+    outputs = [("drape report (JSON)", report)]
+    if r.vertices is not None:
+        draped = replace(mesh, vertices=np.asarray(r.vertices, float))
+        obj = out / f"{name}_draped.obj"
+        atomic_write_bytes(obj, mesh_bytes(draped, "obj", f"{name} draped: {r.label}"))
+        body_surface = Surface(body.vertices, body.faces, np.full(len(body.faces), -1))
+        pic = render_mesh(draped, out / f"{name}_drape.png", body=body_surface, title=f"{name}: {r.label}")
+        outputs += [("draped mesh (OBJ)", obj), ("drape, front and back (PNG)", pic.paths[0])]
+    return outputs
+
+
+def _stages(drape: bool = False):
     """Later pipeline stages, in order (each returns [(description, path)])."""
-    return [_lower_stage, _render_stage]
+    return [_lower_stage, _render_stage] + ([_drape_stage] if drape else [])
 
 
 if __name__ == "__main__":
