@@ -20,10 +20,15 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
-bench: $(STAMP)
+bench: $(STAMP)  # needs ../shared/data/garmentcode; tables go to the terminal (bench/RESULTS.md keeps the record)
 	$(BIN)/python bench/parse.py
 	$(BIN)/python bench/codec.py
 	$(BIN)/python bench/lower.py
+	$(BIN)/python bench/stream.py
+	$(BIN)/python bench/repair.py
+	$(BIN)/python bench/eval.py
+	$(BIN)/python bench/edit.py
+	$(BIN)/python bench/fuzz.py 10000
 
 clean:
 	rm -rf $(VENV) out
