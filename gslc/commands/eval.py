@@ -5,11 +5,13 @@ import csv
 import io
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..codec.garmentcode import encode
 from ..diagnostics import has_errors
-from ..lint import lint_file
+from ..parse import read_file
+from ..repair import readiness, repair_parsed
 from ..metrics import as_dict, evaluate, summarize
 from ._common import expand_inputs
 
@@ -22,6 +24,13 @@ def add_arguments(name, p):
     p.add_argument("gt", help="ground-truth garment or folder, matched to predictions by file name")
     p.add_argument("--format", choices=("table", "json", "csv"), default="table")
     p.add_argument("--per-garment", action="store_true", help="one row per garment")
+    p.add_argument("--sim", action="store_true",
+                   help="also drape prediction and ground truth: draping success and 3D Chamfer")
+    p.add_argument("--body", help="body mesh for --sim (default: the built-in mannequin)")
+    p.add_argument("--body-units", default="m", choices=("m", "dm", "cm"), help="units of --body (default m)")
+    p.add_argument("--device", default="cpu", help="--sim device: cpu or cuda (default cpu)")
+    p.add_argument("--resolution", type=float, default=2.0, help="--sim lowering resolution, cm (default 2)")
+    p.add_argument("--frames", type=int, default=None, help="--sim frame limit (default: the protocol's)")
 
 
 def _key(path: Path) -> str:
@@ -31,17 +40,29 @@ def _key(path: Path) -> str:
     return path.stem
 
 
-def load_garment(path: Path):
-    """(garment or None, parsed-as-JSON?, lint-clean?) for a GSL document or a GarmentCode spec."""
+@dataclass
+class Loaded:
+    garment: object  # the IR garment (repaired when repair made it ready), or None
+    parsed_json: bool
+    strict_ready: bool  # simulator-ready as given (gslc check --strict)
+    repaired_ready: bool  # simulator-ready after deterministic repair (gslc check)
+
+
+def load_garment(path: Path, lower: bool = True) -> Loaded:
+    """A GSL document (judged for readiness like `gslc check`) or a GarmentCode spec."""
     if path.name.endswith("_specification.json"):
         try:
             g, diags = encode(json.loads(path.read_bytes()))
         except (OSError, ValueError):
-            return None, False, False
-        return g, True, g is not None and not has_errors(diags)
-    res = lint_file(path)
-    parsed_json = res.parsed.document is not None
-    return res.garment, parsed_json, res.garment is not None and not res.has_errors
+            return Loaded(None, False, False, False)
+        ok = g is not None and not has_errors(diags)
+        return Loaded(g, True, ok, ok)
+    parsed = read_file(path)
+    r = readiness(parsed, lower=lower)
+    g = parsed.garment if r.strict_ready else None
+    if g is None and r.repaired_ready:
+        g = repair_parsed(parsed).garment
+    return Loaded(g or parsed.garment, parsed.document is not None, r.strict_ready, r.repaired_ready)
 
 
 def _collect(arg: str) -> tuple[dict[str, Path], list[str]]:
@@ -62,24 +83,58 @@ def run(name, args) -> int:
     if not common:
         print("gslc eval: no prediction has a ground truth of the same name", file=sys.stderr)
         return 2
-    scores, parsed, clean = [], 0, 0
+    scores, loaded, pairs = [], [], []
     for key in common:
-        g_gt, _, _ = load_garment(gt[key])
+        g_gt = load_garment(gt[key], lower=False).garment
         if g_gt is None:
             print(f"gslc eval: ground truth {gt[key]} cannot be read", file=sys.stderr)
             return 2
-        g_pred, ok_json, ok_lint = load_garment(pred[key])
-        parsed += ok_json
-        clean += ok_lint
-        if g_pred is not None:
-            scores.append(evaluate(g_pred, g_gt, key))
+        p = load_garment(pred[key])
+        loaded.append(p)
+        if p.garment is not None:
+            scores.append(evaluate(p.garment, g_gt, key))
+            pairs.append((key, p, g_gt))
     summary = summarize(scores)
     n = len(common)
     summary.extra = {"predictions": n, "unmatched_predictions": len(set(pred) - set(gt)),
-                     "parse_valid": parsed / n * 100, "lint_clean": clean / n * 100,
+                     "parse_valid": sum(x.parsed_json for x in loaded) / n * 100,
+                     "strict_ready": sum(x.strict_ready for x in loaded) / n * 100,
+                     "repaired_ready": sum(x.repaired_ready for x in loaded) / n * 100,
                      "evaluated": len(scores) / n * 100}
+    if args.sim:
+        summary.extra.update(_drape_metrics(pairs, scores, args))
     _print(summary, scores, args)
     return 0
+
+
+def _drape_metrics(pairs, scores, args) -> dict:
+    """Drape every repaired-ready prediction and its ground truth on one body; draping success
+    over all predictions (an unready one counts as a failure), 3D Chamfer where both draped."""
+    from ..lower import lower
+    from ..metrics import chamfer_3d, draping_success
+    from ..sim import drape, load_body, mannequin
+
+    body = load_body(args.body, units=args.body_units) if args.body else mannequin()
+    labels, chamfers = [], []
+    by_name = {s.name: s for s in scores}
+    for key, p, g_gt in pairs:
+        results = []
+        for g in ((p.garment if p.repaired_ready else None), g_gt):
+            try:
+                mesh = lower(g, args.resolution, merge=False) if g is not None else None
+            except ValueError:
+                mesh = None
+            results.append(drape(mesh, body, device=args.device, name=key, max_frames=args.frames)
+                           if mesh is not None else None)
+        r_pred, r_gt = results
+        labels.append(r_pred.label if r_pred is not None else "not_ready")
+        if r_pred is not None and r_gt is not None and r_pred.vertices is not None and r_gt.vertices is not None:
+            d = chamfer_3d(r_pred.vertices, r_pred.faces, r_gt.vertices, r_gt.faces)
+            chamfers.append(d)
+            by_name[key].panel_rows.append({"chamfer_3d_mm": d, "drape": r_pred.label, "drape_gt": r_gt.label})
+    return {"draping_success": draping_success(labels),
+            "chamfer_3d_mm": float(sum(chamfers) / len(chamfers)) if chamfers else None,
+            "drape_labels": {lab: labels.count(lab) for lab in sorted(set(labels))}}
 
 
 COLUMNS = ("chamfer_mm", "iou", "iou_garment", "stitch_accuracy", "stitch_precision", "stitch_recall",
@@ -118,4 +173,9 @@ def _print(summary, scores, args):
           f"recall {summary.stitch_recall:.2f}, F1 {summary.stitch_f1:.2f})")
     print(f"  panel count acc.  {summary.panel_count_accuracy:10.2f} %")
     print(f"  placement error   {summary.placement_error_mm:10.3f} mm, rotation {summary.rotation_error_deg:.3f} deg")
-    print(f"  parse valid       {e['parse_valid']:10.2f} %   lint clean {e['lint_clean']:.2f} %")
+    print(f"  parse valid       {e['parse_valid']:10.2f} %")
+    print(f"  simulator-ready   {e['strict_ready']:10.2f} % strict, {e['repaired_ready']:.2f} % after repair")
+    if "draping_success" in e:
+        c3 = e["chamfer_3d_mm"]
+        print(f"  draping success   {e['draping_success']:10.2f} %   ({', '.join(f'{k} {v}' for k, v in e['drape_labels'].items())})")
+        print(f"  3D Chamfer        {c3:10.3f} mm" if c3 is not None else "  3D Chamfer        (no pair draped)")
