@@ -50,6 +50,18 @@ def _world(p: Panel, pts2d: np.ndarray) -> np.ndarray:
     return place(pts2d, p.placement)
 
 
+def _map_selected(g: Garment, selector: str | None, fn) -> tuple[Garment, list[str]]:
+    """Apply fn(panel) -> (new panel, [changes]) to the selected panels, keep the others."""
+    names = set(select_panels(g, selector))
+    panels, changes = [], []
+    for p in g.panels:
+        if p.name in names:
+            p, ch = fn(p)
+            changes += ch
+        panels.append(p)
+    return replace(g, panels=tuple(panels)), changes
+
+
 def _centroid2d(p: Panel) -> np.ndarray:
     outline = geometry.panel_outline(p, 16)
     a = geometry.signed_area(outline)
@@ -75,22 +87,19 @@ def scale(g: Garment, sx: float, sy: float | None = None, selector: str | None =
     top = max(float(_world(p, p.vertices)[:, 1].max()) for p in chosen)
     anchor = np.array([0.0, top, 0.0])
     k = np.array([sx, sy, sx])
-    panels, changes = [], []
-    for p in g.panels:
-        if p.name not in names:
-            panels.append(p)
-            continue
+
+    def one(p: Panel):
         c2 = _centroid2d(p)
         c3 = _world(p, c2[None])[0]
-        verts = c2 + (p.vertices - c2) * [sx, sy]
-        moved = replace(p, vertices=verts)
+        moved = replace(p, vertices=c2 + (p.vertices - c2) * [sx, sy])
         # translation such that the new 2D centroid lands at anchor + k·(c3 − anchor)
         target = anchor + k * (c3 - anchor)
         t = np.asarray(p.placement.translation) + target - _world(moved, c2[None])[0]
-        panels.append(replace(moved, placement=Placement(tuple(float(x) for x in t), p.placement.rotation)))
-        changes.append(f"scaled panel {p.name!r} by ({sx:g}, {sy:g}); centroid moved by "
-                       f"{np.linalg.norm(target - c3):.2f} cm")
-    return replace(g, panels=tuple(panels)), changes
+        return (replace(moved, placement=Placement(tuple(float(x) for x in t), p.placement.rotation)),
+                [f"scaled panel {p.name!r} by ({sx:g}, {sy:g}); centroid moved by "
+                 f"{np.linalg.norm(target - c3):.2f} cm"])
+
+    return _map_selected(g, selector, one)
 
 
 def curve(g: Garment, factor: float | None = None, set_value: float | None = None,
@@ -99,13 +108,10 @@ def curve(g: Garment, factor: float | None = None, set_value: float | None = Non
     from the chord, or an arc's relative sagitta. Samples follow from the parameters."""
     if (factor is None) == (set_value is None):
         raise EditError("curve needs exactly one of a factor or a value to set")
-    names = set(select_panels(g, selector))
-    panels, changes = [], []
-    for p in g.panels:
-        if p.name not in names:
-            panels.append(p)
-            continue
-        new_edges = list(p.edges)
+    f = (lambda v: v * factor) if factor is not None else (lambda v: set_value)
+
+    def one(p: Panel):
+        new_edges, changes = list(p.edges), []
         for i, e in enumerate(p.edges):
             if edges is not None and i not in edges:
                 continue
@@ -113,7 +119,6 @@ def curve(g: Garment, factor: float | None = None, set_value: float | None = Non
                 if edges is not None:
                     raise EditError(f"edge {i} of panel {p.name!r} is a line: nothing to curve")
                 continue
-            f = (lambda v: v * factor) if factor is not None else (lambda v: set_value)
             if isinstance(e, Quadratic):
                 new = replace(e, control=(e.control[0], f(e.control[1])))
             elif isinstance(e, Cubic):
@@ -126,10 +131,12 @@ def curve(g: Garment, factor: float | None = None, set_value: float | None = Non
             new_edges[i] = new
             changes.append(f"panel {p.name!r} edge {i} ({e.kind}): curvature "
                            + (f"scaled by {factor:g}" if factor is not None else f"set to {set_value:g}"))
-        panels.append(replace(p, edges=tuple(new_edges)))
+        return replace(p, edges=tuple(new_edges)), changes
+
+    g2, changes = _map_selected(g, selector, one)
     if not changes:
         raise EditError("no curved edge selected")
-    return replace(g, panels=tuple(panels)), changes
+    return g2, changes
 
 
 def _components(names: list[str], stitches) -> int:
@@ -172,19 +179,16 @@ def remove(g: Garment, selector: str, refuse_disconnect: bool = False):
 def spread(g: Garment, distance: float, selector: str | None = None):
     """Move selected panels sideways by `distance` cm: panels whose 3D centroid is left of the
     body axis (x < 0) towards −x, the others towards +x (the paper's sleeve spread)."""
-    names = set(select_panels(g, selector))
-    panels, changes = [], []
-    for p in g.panels:
-        if p.name not in names:
-            panels.append(p)
-            continue
+
+    def one(p: Panel):
         x = _world(p, _centroid2d(p)[None])[0][0]
         dx = -distance if x < 0 else distance
         t = list(p.placement.translation)
         t[0] += dx
-        panels.append(replace(p, placement=Placement(tuple(t), p.placement.rotation)))
-        changes.append(f"moved panel {p.name!r} by {dx:+g} cm along x")
-    return replace(g, panels=tuple(panels)), changes
+        return (replace(p, placement=Placement(tuple(t), p.placement.rotation)),
+                [f"moved panel {p.name!r} by {dx:+g} cm along x"])
+
+    return _map_selected(g, selector, one)
 
 
 _PATH_STEP = re.compile(r"\.?([A-Za-z_]+)|\[([^\]]+)\]")

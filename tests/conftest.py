@@ -55,6 +55,21 @@ def body_obj(shared_dir) -> Path:
     return shared_dir / "bodies" / "mean_all.obj"
 
 
+def byte_tokenizer():
+    """An llguidance tokenizer whose tokens are the 256 bytes (+ EOS): token id = byte value."""
+    import llguidance as llg
+
+    class ByteTokens:
+        eos_token_id, bos_token_id = 256, None
+        tokens = [bytes([i]) for i in range(256)] + [b"<eos>"]
+        special_token_ids = [256]
+
+        def __call__(self, s):
+            return list(s)
+
+    return llg.LLTokenizer(llg.TokenizerWrapper(ByteTokens()))
+
+
 def example_paths() -> list[Path]:
     """Canonical GSL examples bundled with the project (derived from the sampled specs)."""
     return sorted(EXAMPLES.glob("*.gsl.json"))

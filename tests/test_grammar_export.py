@@ -17,7 +17,7 @@ import llguidance as llg
 import pytest
 from tokenizers import Tokenizer, decoders, models, pre_tokenizers, trainers
 
-from conftest import example_paths
+from conftest import byte_tokenizer, example_paths
 from gslc.cli import main
 from gslc.codec.garmentcode import encode
 from gslc.document import compact_text, print_gsl
@@ -54,15 +54,7 @@ def bpe(shared_docs, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def bytes_tok():
-    class ByteTokens:
-        eos_token_id, bos_token_id = 256, None
-        tokens = [bytes([i]) for i in range(256)] + [b"<eos>"]
-        special_token_ids = [256]
-
-        def __call__(self, s):
-            return list(s)
-
-    return llg.LLTokenizer(llg.TokenizerWrapper(ByteTokens()))
+    return byte_tokenizer()
 
 
 def compiled(fmt: str, **options) -> str:

@@ -18,7 +18,7 @@ import lark
 import llguidance as llg
 import pytest
 
-from conftest import ROOT, example_paths
+from conftest import ROOT, byte_tokenizer, example_paths
 from gslc.cli import main
 from gslc.codec.garmentcode import encode
 from gslc.document import compact_text, print_gsl
@@ -41,15 +41,7 @@ def shared_docs(sampled_specs) -> list[str]:
 @pytest.fixture(scope="module")
 def byte_oracle():
     """text -> (offset of the first character llguidance refuses or None, accepting at the end)."""
-    class ByteTokens:
-        eos_token_id, bos_token_id = 256, None
-        tokens = [bytes([i]) for i in range(256)] + [b"<eos>"]
-        special_token_ids = [256]
-
-        def __call__(self, s):
-            return list(s)
-
-    tok = llg.LLTokenizer(llg.TokenizerWrapper(ByteTokens()))
+    tok = byte_tokenizer()
     grammar = llg.grammar_from("lark", export("lark"))
 
     def judge(text: str):
