@@ -8,6 +8,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from ..codec.fidelity import count_tokens
 from ..codec.garmentcode import encode, garment_to_spec
 from ..diagnostics import Severity, has_errors, make
 from ..document import MAX_SAMPLES, print_gsl
@@ -70,7 +71,7 @@ def run(name, args) -> int:
         print(f"gslc {name}: several inputs need -o FOLDER", file=sys.stderr)
         return 2
     rc, t0 = 0, time.perf_counter()
-    totals = dict(garments=0, panels=0, stitches=0, characters=0, failed=0)
+    totals = dict(garments=0, panels=0, stitches=0, characters=0, tokens=0, failed=0)
     progress = Progress(len(files), name)
     for f in files:
         progress.step(f.name)
@@ -92,6 +93,8 @@ def run(name, args) -> int:
         totals["panels"] += len(g.panels)
         totals["stitches"] += len(g.stitches)
         totals["characters"] += len(text)
+        if name == "encode":
+            totals["tokens"] += count_tokens(text)
         if out is None:
             sys.stdout.write(text)
         else:
@@ -101,8 +104,7 @@ def run(name, args) -> int:
     if args.output is not None or len(files) > 1:
         extra = ""
         if name == "encode":
-            from ..codec.fidelity import count_tokens  # noqa: F401 (size estimate below)
-            extra = f", {totals['characters']} characters (~{totals['characters'] // 4} BPE tokens)"
+            extra = f", {totals['characters']} characters, {totals['tokens']} lexical tokens"
         print(f"{name}: {totals['garments']} garments, {totals['panels']} panels, {totals['stitches']} stitches"
               f"{extra}; {totals['failed']} failed; {dt:.2f} s ({totals['garments'] / max(dt, 1e-9):.0f} garments/s)"
               + (f" → {args.output}" if args.output else ""), file=sys.stderr)
