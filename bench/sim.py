@@ -25,8 +25,8 @@ sys.path.insert(0, str(ROOT))
 SHARED = ROOT.parent / "shared" / "data" / "garmentcode"
 
 
-def load_garments(paths: list[str], limit: int | None):
-    """(name, Garment or Exception) pairs."""
+def load_garments(paths: list[str], limit: int | None, only: list[str] | None = None):
+    """(name, Garment or Exception) pairs (with `only`: just the shared specs of those names)."""
     out = []
     if paths:
         from gslc.parse import read_file
@@ -42,6 +42,8 @@ def load_garments(paths: list[str], limit: int | None):
     from gslc.codec.garmentcode import encode
 
     specs = sorted(SHARED.glob("sampled/*/*_specification.json")) + sorted(SHARED.glob("patterns/*_specification.json"))
+    if only:
+        specs = [p for p in specs if p.name.removesuffix("_specification.json") in only]
     if not specs:
         sys.exit(f"no specs under {SHARED}: pass --garments")
     for p in specs[:limit]:
@@ -88,9 +90,12 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--garments", nargs="*", default=[], help="GSL documents or folders (default: the shared specs)")
     ap.add_argument("--body", default=str(SHARED / "bodies" / "mean_all.obj"))
+    ap.add_argument("--segmentation", default=str(SHARED / "bodies" / "ggg_body_segmentation.json"),
+                    help="vertex segmentation of --body for the body-part collision filters ('' for none)")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--resolution", type=float, default=1.0)
     ap.add_argument("--frames", type=int, default=None, help="frame limit (default: the protocol's 2400)")
+    ap.add_argument("--only", nargs="*", default=[], help="shared specs of these names only (e.g. rand_07CP4LMJRJ)")
     ap.add_argument("--limit", type=int, default=None, help="first N garments only")
     ap.add_argument("--batch", type=int, default=16, help="garments per solve in batched mode")
     ap.add_argument("--mode", choices=("sequential", "batched", "both"), default="sequential")
@@ -100,8 +105,8 @@ def main():
     from gslc.sim import SimConfig, drape_many, load_body, resolve_device
 
     device = resolve_device(args.device)
-    body = load_body(args.body)
-    garments = load_garments(args.garments, args.limit)
+    body = load_body(args.body, segmentation=args.segmentation or None)
+    garments = load_garments(args.garments, args.limit, args.only)
     meshes, t_lower = lower_all(garments, args.resolution)
     names = [n for n, _ in garments]
     cfg = SimConfig()

@@ -17,7 +17,7 @@ from gslc.boxmesh import BoxMesh  # noqa: E402
 from gslc.ir import EdgeRef, Stitch  # noqa: E402
 from gslc.parse import read_file  # noqa: E402
 from gslc.sim import LABELS, SimConfig, drape, drape_many, load_body, mannequin  # noqa: E402
-from gslc.sim.body import Body  # noqa: E402
+from gslc.sim.body import ARMS, MEAN_ALL, Body  # noqa: E402
 from gslc.sim.cloth import STITCH, build_cloth, colour_constraints  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -170,7 +170,43 @@ def test_tube_closes_around_a_box_and_stays_out_of_it():
 
 @pytest.fixture(scope="module")
 def mean_all(body_obj):
-    return load_body(body_obj)
+    return load_body(body_obj, segmentation=body_obj.parent / "ggg_body_segmentation.json")
+
+
+def test_segmentation_labels_mean_all_arms(body_obj):
+    b = load_body(body_obj, segmentation=body_obj.parent / "ggg_body_segmentation.json")
+    assert len(b.face_part) == len(b.faces) and {"left_arm", "right_arm", "body"} <= set(b.part_names)
+    centre = b.vertices[b.faces].mean(axis=1)
+    left = centre[b.face_part == b.part_names.index("left_arm")]
+    right = centre[b.face_part == b.part_names.index("right_arm")]
+    assert len(left) > 1000 and len(right) > 1000
+    # the arms hang on either side of the torso (mean_all faces +z: its left arm is at +x)
+    assert (left[:, 0] > 10).all() and (right[:, 0] < -10).all()
+    kept = b.faces_without(ARMS)
+    assert len(kept) == len(b.faces) - len(left) - len(right)
+    plain = load_body(body_obj)  # without a segmentation the filter has nothing to leave out
+    assert plain.face_part is None and len(plain.faces_without(ARMS)) == len(plain.faces)
+
+
+def test_segmentation_must_fit_the_body(body_obj, tmp_path):
+    bad = tmp_path / "seg.json"
+    bad.write_text(json.dumps({"left_arm": [0, 10 ** 7]}))
+    with pytest.raises(ValueError, match="outside"):
+        load_body(body_obj, segmentation=bad)
+
+
+def test_mannequin_arms_are_parts():
+    b = mannequin()
+    arms = np.isin(b.face_part, [b.part_names.index(a) for a in ARMS])
+    assert arms.sum() > 0 and len(b.faces_without(ARMS)) == len(b.faces) - arms.sum()
+    # arm tubes start at the shoulders: none of their faces is near the body's midline
+    x = b.vertices[b.faces[arms]][..., 0]
+    assert (np.abs(x) > 0.35 * MEAN_ALL["shoulder_w"]).all()
+
+
+def test_only_sleeves_collide_with_arms_while_sewing():
+    c = build_cloth(replace(tube(), panel_names=("left_sleeve_f", "back")))
+    assert (c.through_arms == (c.panel == 1)).all()
 
 
 @pytest.fixture(scope="module")
@@ -205,8 +241,9 @@ def test_shirt_is_sewn_and_labelled_truthfully(skirt_and_shirt):
         assert r.label == "fell_off" and r.drop_cm > SimConfig().max_drop  # ... else it says it fell
 
 
-@pytest.mark.xfail(strict=True, reason="known: this boxy shirt's side seams close outside mean_all's A-pose arms "
-                                       "(no body-part collision filter yet), so it slides off once released")
+@pytest.mark.xfail(strict=True, reason="known: while this boxy shirt is sewn its shoulder seams slide from the "
+                                       "shoulders down to armpit height (also with no body at all, so not the arms: "
+                                       "the arm collision filter does not help it), so it slides off once released")
 def test_shirt_stays_on_the_torso(skirt_and_shirt):
     assert skirt_and_shirt[1].success
 
@@ -280,3 +317,18 @@ def test_cuda_drape_matches_cpu(mean_all, skirt_and_shirt):
     r = drape(lowered(SKIRT), mean_all, CFG, device="cuda", name="skirt", max_frames=FRAMES)
     check_drape(r)
     assert r.label == skirt_and_shirt[0].label and r.device.startswith("cuda")
+
+
+def test_panels_pass_through_the_arms_while_sewing():
+    """A tube skirt whose side seams close across two "arm" boxes: with the arms' faces labelled,
+    the seams close through them (GarmentCode's body collision filters); unlabelled, they stall."""
+    parts = [box_body()] + [box_body((8.0, 20.0, 10.0), (side * 21.0, 95.0, 0.0)) for side in (-1, 1)]
+    v = np.concatenate([p.vertices for p in parts])
+    f = np.concatenate([p.faces + 8 * k for k, p in enumerate(parts)])
+    labels = np.repeat([0, 1, 2], [len(p.faces) for p in parts])
+    body = Body(v, f, "box with arms", labels, ("body", "right_arm", "left_arm"))
+    plain = Body(v, f, "box with unlabelled arms")
+    sewn = drape(tube(), body, CFG, max_frames=40)
+    stalled = drape(tube(), plain, CFG, max_frames=40)
+    assert sewn.max_stitch_gap_cm < CFG.stitch_tolerance
+    assert stalled.max_stitch_gap_cm > CFG.max_stitch_gap

@@ -1,14 +1,16 @@
 """Bodies to drape on: a triangle mesh in cm, y-up, feet at y = 0, facing +z (GarmentCode's frame).
 
 Two sources:
-- `load_body(path, units, up_axis)`: any OBJ/PLY/STL trimesh reads (GarmentCode's `mean_all.obj` is
-  in metres, y-up).
+- `load_body(path, units, up_axis, segmentation)`: any OBJ/PLY/STL trimesh reads (GarmentCode's
+  `mean_all.obj` is in metres, y-up); an optional vertex segmentation (GarmentCode's
+  `ggg_body_segmentation.json`) labels the faces with body parts for the sewing collision filter.
 - `mannequin(measurements)`: a procedural stand-in generated here, from the girths and lengths of a
   GarmentCode body file (`mean_all.yaml` by default), so `gslc sim` works with nothing beside the
   checkout. The torso is lofted from elliptical sections (the girths set each ellipse's perimeter;
   the heights, aspect ratios and front/back offsets are proportions read off `mean_all.obj`);
   arms (A-pose, `arm_pose_angle` below the horizontal), legs and neck are tapered tubes; the head
-  is an ellipsoid. Parts overlap like a shop-window mannequin's: each part is a closed surface.
+  is an ellipsoid. Parts overlap like a shop-window mannequin's: each part is a closed surface;
+  the arm tubes' faces are labelled `right_arm` / `left_arm`.
 """
 from __future__ import annotations
 
@@ -29,15 +31,47 @@ MEAN_ALL = {
 }
 
 
+ARMS = ("left_arm", "right_arm")  # part names (GarmentCode's segmentation and the mannequin's)
+
+
 @dataclass(frozen=True, eq=False)
 class Body:
     vertices: np.ndarray  # (V, 3) float64, cm, y-up
     faces: np.ndarray  # (F, 3) int64, counter-clockwise seen from outside
     name: str = "body"
+    face_part: np.ndarray | None = None  # (F,) index into part_names, -1 unlabelled; None: no parts
+    part_names: tuple[str, ...] = ()
 
     @property
     def bounds(self) -> np.ndarray:
         return np.array([self.vertices.min(axis=0), self.vertices.max(axis=0)])
+
+    def faces_without(self, parts: tuple[str, ...]) -> np.ndarray:
+        """The faces not labelled with any of `parts` (all of them for a body without parts)."""
+        if self.face_part is None:
+            return self.faces
+        drop = [k for k, name in enumerate(self.part_names) if name in parts]
+        return self.faces[~np.isin(self.face_part, drop)]
+
+
+def with_segmentation(body: Body, path: str | Path) -> Body:
+    """`body` with face parts from a vertex segmentation (JSON {part name: [vertex indices]}, like
+    GarmentCode's ggg_body_segmentation.json for mean_all): a face takes the part most of its
+    corners belong to (-1 when none does)."""
+    import json
+
+    seg = json.loads(Path(path).read_text())
+    names = tuple(seg)
+    vpart = np.full(len(body.vertices), -1, np.int64)
+    for k, name in enumerate(names):
+        idx = np.asarray(seg[name], dtype=np.int64)
+        if len(idx) and (idx.min() < 0 or idx.max() >= len(vpart)):
+            raise ValueError(f"{path}: part {name!r} has vertex indices outside the body's {len(vpart)} vertices")
+        vpart[idx] = k
+    corners = vpart[body.faces]  # (F, 3)
+    votes = np.stack([(corners == k).sum(axis=1) for k in range(len(names))], axis=1)
+    face_part = np.where(votes.max(axis=1) >= 2, votes.argmax(axis=1), -1)
+    return Body(body.vertices, body.faces, body.name, face_part, names)
 
 
 def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -54,9 +88,10 @@ def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.array(verts, dtype=np.float64).reshape(-1, 3), np.array(faces, dtype=np.int64).reshape(-1, 3)
 
 
-def load_body(path: str | Path, units: str = "m", up_axis: str = "y") -> Body:
+def load_body(path: str | Path, units: str = "m", up_axis: str = "y", segmentation: str | Path | None = None) -> Body:
     """Read a body mesh (OBJ directly; other formats through trimesh) and bring it to cm, y-up
-    (a z-up body is turned so that its -y side faces +z)."""
+    (a z-up body is turned so that its -y side faces +z). `segmentation`: an optional vertex
+    segmentation of this mesh (see `with_segmentation`) for the body-part collision filters."""
     if units not in UNITS:
         raise ValueError(f"unknown body units {units!r} (choose from {', '.join(UNITS)})")
     if up_axis not in UP_AXES:
@@ -74,7 +109,8 @@ def load_body(path: str | Path, units: str = "m", up_axis: str = "y") -> Body:
         raise ValueError(f"{path}: no triangles (or face indices out of range)")
     if up_axis == "z":
         v = np.stack([v[:, 0], v[:, 2], -v[:, 1]], axis=1)
-    return Body(v, f, Path(path).stem)
+    body = Body(v, f, Path(path).stem)
+    return with_segmentation(body, segmentation) if segmentation is not None else body
 
 
 # ---------------------------------------------------------------- procedural mannequin
@@ -196,6 +232,7 @@ def mannequin(measurements: dict | None = None) -> Body:
                        np.array([neck_r, neck_r * 0.95])))
     head_len = m["head_l"] * 0.5
     parts.append(_ellipsoid([0, 0.935 * h, 1.8 * scale], [8.4 * width, head_len * 0.86, 10.2 * width]))
+    arms = []  # indices into parts
     thigh, knee, ankle = m["leg_circ"] / (2 * math.pi), 5.6 * scale, 3.3 * scale
     for side in (-1.0, 1.0):
         hip = [side * 0.09 * m["hips"], 0.472 * h, -1.5 * scale]
@@ -211,13 +248,16 @@ def mannequin(measurements: dict | None = None) -> Body:
         elbow = shoulder + 0.55 * m["arm_length"] * d
         wrist = shoulder + m["arm_length"] * d
         hand = wrist + 8.0 * scale * d
+        arms.append(len(parts))
         parts.append(_tube(np.array([shoulder, elbow, wrist, hand]),
                            np.array([5.2 * scale, 4.0 * scale, m["wrist"] / (2 * math.pi), 2.4 * scale])))
-    verts, faces, base = [], [], 0
-    for v, f in parts:
+    verts, faces, face_part, base = [], [], [], 0
+    for k, (v, f) in enumerate(parts):
         verts.append(v)
         faces.append(_orient_outward(v, f) + base)
+        # side -1 (the first arm) is at -x: the body's right arm (it faces +z)
+        face_part.append(np.full(len(f), arms.index(k) if k in arms else -1))
         base += len(v)
     v = np.concatenate(verts)
     v[:, 1] -= v[:, 1].min()  # feet on the floor
-    return Body(v, np.concatenate(faces), "mannequin")
+    return Body(v, np.concatenate(faces), "mannequin", np.concatenate(face_part), ("right_arm", "left_arm"))

@@ -38,6 +38,7 @@ class Cloth:
     uv: np.ndarray  # (V, 2) pattern position, cm
     panel: np.ndarray  # (V,) panel index
     area: float  # cm², from the 2D pattern
+    through_arms: np.ndarray  # (V,) bool: not on a sleeve or cuff panel (passes through the arms while sewing)
 
     @property
     def n_vertices(self) -> int:
@@ -216,4 +217,15 @@ def build_cloth(mesh: BoxMesh, attachment_labels: tuple[str, ...] = (), density:
         attached |= mesh.label_mask(label)
     return Cloth(positions, faces, inv_mass, edges, edge_rest, ij[order], rest[order], kind[order], offsets,
                  seam, partner_offsets, partners, attached, np.asarray(mesh.uv, dtype=np.float64),
-                 np.asarray(mesh.vertex_panel, dtype=np.int64), float(tri_area.sum()))
+                 np.asarray(mesh.vertex_panel, dtype=np.int64), float(tri_area.sum()),
+                 _through_arms(mesh))
+
+
+ARM_PANEL_WORDS = ("sleeve", "cuff")  # panels that wrap an arm (GarmentCode's names: left_sleeve_f, sl_left_cuff_b)
+
+
+def _through_arms(mesh: BoxMesh) -> np.ndarray:
+    """Vertices of panels that do not wrap an arm: a torso panel placed flat in front of the body
+    reaches past the A-pose arms, and its side seams must close between arm and torso."""
+    arm_panel = np.array([any(w in name.lower() for w in ARM_PANEL_WORDS) for name in mesh.panel_names] + [False])
+    return ~arm_panel[np.asarray(mesh.vertex_panel, dtype=np.int64)]

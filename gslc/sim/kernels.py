@@ -284,12 +284,14 @@ def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int]
 def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
                  closing: wp.array[int], near: wp.array[int], plane_p: wp.array[wp.vec3],
                  plane_n: wp.array[wp.vec3], offset: wp.array[wp.vec3], friction: wp.array[float],
-                 body: wp.uint64, sewn: wp.array[int], exact: int, thickness: float, radius: float):
+                 body: wp.uint64, sewing_body: wp.uint64, through_arms: wp.array[int], sewn: wp.array[int],
+                 exact: int, thickness: float, radius: float):
     """Push vertices out to `thickness` above the body with position-based Coulomb friction: the
     tangential motion of this substep is cancelled up to `friction` × the push-out depth. The body
     is the tangent plane from body_planes, except with `exact` and while a garment's stitches close
     (its panels then sweep several centimetres a frame around shoulders and hips): then every
-    substep asks the BVH."""
+    substep asks the BVH; then vertices marked `through_arms` ask `sewing_body` (the body less the
+    parts they may pass through while being sewn)."""
     i = wp.tid()
     g = vgar[i]
     if active[g] == 0:
@@ -299,13 +301,16 @@ def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array
     n = plane_n[i]
     c = plane_p[i]
     if closing[g] != 0 or exact != 0:
-        q = wp.mesh_query_point_sign_normal(body, p, radius)
+        mesh = body
+        if closing[g] != 0 and through_arms[i] != 0:
+            mesh = sewing_body
+        q = wp.mesh_query_point_sign_normal(mesh, p, radius)
         if not q.result:
             return
-        c = wp.mesh_eval_position(body, q.face, q.u, q.v)
+        c = wp.mesh_eval_position(mesh, q.face, q.u, q.v)
         d = p - c
         dist = wp.length(d)
-        n = wp.mesh_eval_face_normal(body, q.face)
+        n = wp.mesh_eval_face_normal(mesh, q.face)
         if dist > 1.0e-5:
             n = d / dist
             if q.sign < 0.0:

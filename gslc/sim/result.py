@@ -5,6 +5,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .body import ARMS
+
 # GarmentCode's labels (its sim stats "fails"), plus the solver's own numeric failures
 SUCCESS = "success"
 STATIC_EQUILIBRIUM = "static_equilibrium"  # not static by the last frame
@@ -48,6 +50,10 @@ class SimConfig:
     self_friction: float = 0.5  # share of a contacting vertex's tangential velocity lost per substep
     self_filter_edges: float = 3.0  # same-panel cloth this many mean edge lengths apart in the pattern never collides
     friction: float = 0.5  # GarmentCode body_friction
+    # body parts that panels other than sleeves and cuffs pass through while sewing (GarmentCode's
+    # body collision filters); needs a body with part labels (the mannequin's, or
+    # load_body(..., segmentation=...)); () turns it off
+    sewing_ignores: tuple[str, ...] = ARMS
     closing_friction: float = 0.1  # while the stitches close, so seams slide over shoulders
     gravity: float = 981.0  # cm/s²
     damping: float = 2.0  # 1/s: velocity decays as exp(-damping t)

@@ -126,7 +126,14 @@ class BatchSolver:
         mean_edge = float(np.mean(np.concatenate([c.edge_rest for c in cloths])))
         self.filter_distance = cfg.self_filter_edges * mean_edge
         self.cloth_mesh = wp.Mesh(points=self.x, indices=self.tri)
-        self.body = wp.Mesh(points=_wp(body.vertices, wp.vec3, d), indices=_wp(body.faces.reshape(-1).astype(np.int32), int, d))
+        body_points = _wp(body.vertices, wp.vec3, d)
+        self.body = wp.Mesh(points=body_points, indices=_wp(body.faces.reshape(-1).astype(np.int32), int, d))
+        # while sewing, panels other than sleeves collide with the body less the ignored parts (arms)
+        sewing_faces = body.faces_without(cfg.sewing_ignores)
+        self.sewing_body = self.body
+        if 0 < len(sewing_faces) < len(body.faces):
+            self.sewing_body = wp.Mesh(points=body_points, indices=_wp(sewing_faces.reshape(-1).astype(np.int32), int, d))
+        self.through_arms = _wp(np.concatenate([c.through_arms for c in cloths]).astype(np.int32), int, d)
         # "left the body's surroundings": 1 m beyond the body and the garments as placed
         start = np.concatenate([c.positions for c in cloths])
         lo = np.minimum(body.bounds[0], start.min(axis=0)) - 100.0
@@ -184,7 +191,7 @@ class BatchSolver:
                 wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, 1.0 - cfg.self_friction], device=d)
             wp.launch(K.body_contact, n, [self.x, self.x_prev, self.vgar, self.active, self.closing, self.near,
                                           self.plane_p, self.plane_n, self.offset, self.friction, self.body.id,
-                                          self.sewn, 0 if cfg.body_planes else 1, cfg.body_thickness, cfg.body_query_radius],
+                                          self.sewing_body.id, self.through_arms, self.sewn, 0 if cfg.body_planes else 1, cfg.body_thickness, cfg.body_query_radius],
                       device=d)
             wp.launch(K.update_velocity, n, [self.x, self.x_prev, self.v, self.vgar, self.active, self.closing,
                                              damping, math.exp(-cfg.closing_damping * dt), cfg.max_speed, dt],
