@@ -241,11 +241,9 @@ def test_shirt_is_sewn_and_labelled_truthfully(skirt_and_shirt):
         assert r.label == "fell_off" and r.drop_cm > SimConfig().max_drop  # ... else it says it fell
 
 
-@pytest.mark.xfail(strict=True, reason="known: while this boxy shirt is sewn its shoulder seams slide from the "
-                                       "shoulders down to armpit height (also with no body at all, so not the arms: "
-                                       "the arm collision filter does not help it), so it slides off once released")
 def test_shirt_stays_on_the_torso(skirt_and_shirt):
-    assert skirt_and_shirt[1].success
+    # it slid off while its collars were free during sewing: its shoulder seams slid to armpit height
+    assert skirt_and_shirt[1].success, skirt_and_shirt[1]
 
 
 def test_batch_matches_single_garments(mean_all, skirt_and_shirt):
@@ -332,3 +330,16 @@ def test_panels_pass_through_the_arms_while_sewing():
     stalled = drape(tube(), plain, CFG, max_frames=40)
     assert sewn.max_stitch_gap_cm < CFG.stitch_tolerance
     assert stalled.max_stitch_gap_cm > CFG.max_stitch_gap
+
+
+def test_collars_are_held_while_sewing():
+    """Labels in `sewing_attachment_labels` keep their placed height from the first frame (the
+    others only once the stitches are closed)."""
+    m = tube()
+    top = m.label_mask("lower_interface")
+    assert (build_cloth(m, ("lower_interface",)).attached[top] == 1).all()
+    c = build_cloth(m, ("lower_interface",), sewing_attachment_labels=("lower_interface",))
+    assert (c.attached[top] == 2).all() and (c.attached[~top] == 0).all()
+    held = drape(m, box_body(), replace(CFG, sewing_attachment_labels=("lower_interface",)), max_frames=5)
+    assert held.closing_frames == 0  # still sewing
+    assert np.abs(held.vertices[top, 1] - m.vertices[top, 1]).max() < 1e-3

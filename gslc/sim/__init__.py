@@ -71,7 +71,8 @@ def drape_many(meshes: Sequence[BoxMesh | Exception], body: Body | None = None, 
         problem = f"{type(mesh).__name__}: {mesh}" if isinstance(mesh, Exception) else validate(mesh)
         if problem is None:
             try:
-                ready.append((k, mesh, build_cloth(mesh, cfg.attachment_labels)))
+                ready.append((k, mesh, build_cloth(mesh, cfg.attachment_labels,
+                                                    sewing_attachment_labels=cfg.sewing_attachment_labels)))
                 continue
             except Exception as e:  # a mesh the constraint builder cannot take: report, don't raise
                 problem = f"building constraints: {type(e).__name__}: {e}"

@@ -34,7 +34,7 @@ class Cloth:
     seam_pairs: np.ndarray  # (K, 2)
     partner_offsets: np.ndarray  # (V + 1,) CSR: each vertex's seam neighbourhood (see _seam_neighbourhood)
     partners: np.ndarray
-    attached: np.ndarray  # (V,) bool: held at its height while attachments are on
+    attached: np.ndarray  # (V,) int: 1 held at its height while attachments are on, 2 also while sewing
     uv: np.ndarray  # (V, 2) pattern position, cm
     panel: np.ndarray  # (V,) panel index
     area: float  # cm², from the 2D pattern
@@ -178,7 +178,8 @@ def colour_constraints(ij: np.ndarray, n_vertices: int) -> np.ndarray:
     return colour
 
 
-def build_cloth(mesh: BoxMesh, attachment_labels: tuple[str, ...] = (), density: float = 1.0) -> Cloth:
+def build_cloth(mesh: BoxMesh, attachment_labels: tuple[str, ...] = (), density: float = 1.0,
+                sewing_attachment_labels: tuple[str, ...] = ()) -> Cloth:
     faces = np.asarray(mesh.faces, dtype=np.int64)
     face_rest = np.asarray(mesh.face_rest, dtype=np.float64)
     positions = np.asarray(mesh.vertices, dtype=np.float64)
@@ -212,9 +213,9 @@ def build_cloth(mesh: BoxMesh, attachment_labels: tuple[str, ...] = (), density:
 
     partner_offsets, partners = _seam_neighbourhood(seam, edges, nv)
 
-    attached = np.zeros(nv, dtype=bool)
+    attached = np.zeros(nv, dtype=np.int64)
     for label in attachment_labels:
-        attached |= mesh.label_mask(label)
+        attached[mesh.label_mask(label)] = 2 if label in sewing_attachment_labels else 1
     return Cloth(positions, faces, inv_mass, edges, edge_rest, ij[order], rest[order], kind[order], offsets,
                  seam, partner_offsets, partners, attached, np.asarray(mesh.uv, dtype=np.float64),
                  np.asarray(mesh.vertex_panel, dtype=np.int64), float(tri_area.sum()),

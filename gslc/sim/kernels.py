@@ -80,10 +80,11 @@ def solve_distance(start: int, ij: wp.array[wp.vec2i], rest: wp.array[float], ki
 def hold_attached(x: wp.array[wp.vec3], target_y: wp.array[float], attached: wp.array[int], vgar: wp.array[int],
                   active: wp.array[int], attach_on: wp.array[int]):
     """Attachment constraint: labelled vertices (waistbands, collars) keep their height and move
-    freely in the horizontal plane, so the seam can still wrap around the body."""
+    freely in the horizontal plane, so the seam can still wrap around the body. `attach_on[g]` 2
+    (while sewing) holds the vertices with `attached` 2, 1 (after sewing) those with 1 or 2."""
     i = wp.tid()
     g = vgar[i]
-    if attached[i] == 0 or active[g] == 0 or attach_on[g] == 0:
+    if attached[i] == 0 or active[g] == 0 or attach_on[g] == 0 or attached[i] < attach_on[g]:
         return
     p = x[i]
     x[i] = wp.vec3(p[0], target_y[i], p[2])

@@ -143,7 +143,7 @@ class BatchSolver:
         self.h_active = np.ones(n, np.int32)
         self.h_gravity = np.zeros(n, np.float32)
         self.h_closing = np.ones(n, np.int32)
-        self.h_attach = np.zeros(n, np.int32)
+        self.h_attach = np.array([2 if (c.attached == 2).any() else 0 for c in cloths], np.int32)  # see hold_attached
         self.h_friction = np.full(n, cfg.closing_friction, np.float32)
         self.active = _wp(self.h_active, int, d)
         self.gravity_on = _wp(self.h_gravity, float, d)
