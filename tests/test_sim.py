@@ -299,6 +299,19 @@ def test_cli_sim_writes_mesh_report_and_summary(tmp_path):
     assert summary["garments"] == 2 and summary["labels"].get("crashes") == 1
 
 
+def test_cli_sim_shirt_on_mean_all_with_segmentation(tmp_path, body_obj, shared_dir):
+    """`--segmentation` lets the shirt's panels pass the arms while sewing: it drapes."""
+    from gslc.cli import main
+
+    out = tmp_path / "out"
+    seg = shared_dir / "bodies" / "ggg_body_segmentation.json"
+    rc = main(["sim", str(SHIRT), "-o", str(out), "--body", str(body_obj), "--segmentation", str(seg),
+               "--resolution", "3", "--frames", "900", "-q"])
+    report = json.loads((out / "rand_51JWFTSYE7.sim.json").read_text())
+    assert (rc, report["label"]) == (0, "success")
+    assert report["max_stitch_gap_cm"] < 0.5
+
+
 def test_cli_sim_usage_errors(tmp_path, capsys):
     from gslc.cli import main
 

@@ -29,6 +29,9 @@ def add_arguments(name, p):
     p.add_argument("--body-units", default="m", choices=("m", "dm", "cm", "mm"),
                    help="units of --body (default m, like GarmentCode's mean_all.obj)")
     p.add_argument("--up-axis", default="y", choices=("y", "z"), help="up axis of --body (default y)")
+    p.add_argument("--segmentation", metavar="JSON",
+                   help="vertex segmentation of --body (GarmentCode's ggg_body_segmentation.json for the "
+                        "mean_all bodies): lets panels pass the arms while the seams close")
     p.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N (default cpu)")
     p.add_argument("--frames", type=int, default=None, help="frame limit (default: the protocol's 2400)")
     p.add_argument("--resolution", type=float, default=1.0, help="mesh edge length in cm (default 1)")
@@ -95,7 +98,8 @@ def run(name, args) -> int:
         return 2
     try:
         device = sim.resolve_device(args.device)
-        body = sim.load_body(args.body, args.body_units, args.up_axis) if args.body else sim.mannequin()
+        body = (sim.load_body(args.body, args.body_units, args.up_axis, segmentation=args.segmentation)
+                if args.body else sim.mannequin())
     except (OSError, ValueError) as e:
         print(f"gslc sim: {e}", file=sys.stderr)
         return 2
