@@ -1,7 +1,8 @@
 """The PatternGSL paper's editing experiment on shared garments: for garments with sleeves,
 four edits — panel scaling (0.8×, 1.2×), curve adjustment (sleeve Bézier/arc curvature ×1.5),
 component removal (sleeves and cuffs), sleeve spread (+10 cm) — each edited pattern linted and
-lowered to a box mesh (and draped with --sim when the simulator is available). Prints a table.
+lowered to a box mesh at 1 cm; with --sim also draped on the built-in mannequin (CPU, lowered at
+3 cm, at most 1200 frames). Prints a table.
 
     python bench/edit.py [GARMENTS=12] [--sim]
 """
@@ -19,7 +20,10 @@ from gslc.lint import lint_text
 from gslc.lower import lower
 from gslc.quantize import quantize
 
+SIM_RESOLUTION, SIM_FRAMES = 3.0, 1200  # --sim: cm, frame cap
+
 EDITS = {
+    "none (reference)": [],
     "scale 0.8×": [("scale", "0.8")],
     "scale 1.2×": [("scale", "1.2")],
     "sleeve curves ×1.5": [("curve", "x1.5@*sleeve*")],
@@ -44,7 +48,7 @@ def main(n: int = 12, sim: bool = False):
     t0 = time.perf_counter()
     for label, ops in EDITS.items():
         edited = clean = lowered = draped = 0
-        verts = []
+        verts, labels = [], {}
         for name, g in garments:
             try:
                 g2, _ = apply_edits(g, [parse_edit(op, arg) for op, arg in ops])
@@ -63,11 +67,14 @@ def main(n: int = 12, sim: bool = False):
                 continue
             lowered += 1
             verts.append(mesh.n_vertices)
-            if drape is not None:
-                draped += drape(mesh).success
+            if drape is not None:  # coarse and capped: a CPU-sized drape on the built-in mannequin
+                r = drape(lower(g2, SIM_RESOLUTION, merge=False), max_frames=SIM_FRAMES, name=name)
+                draped += r.success
+                labels[r.label] = labels.get(r.label, 0) + 1
         med = sorted(verts)[len(verts) // 2] if verts else 0
         row = f"| {label} | {edited}/{len(garments)} | {clean}/{edited} | {lowered}/{clean} | {med} |"
-        print(row + (f" {draped}/{lowered} |" if sim else ""))
+        print(row + (f" {draped}/{lowered} ({', '.join(f'{k} {v}' for k, v in sorted(labels.items()))}) |"
+                     if sim else ""), flush=True)
     print(f"\n{time.perf_counter() - t0:.1f} s")
 
 
