@@ -137,3 +137,25 @@ def reindex_stitches(stitches, panel: str, index: dict[int, int | None]) -> tupl
         else:
             kept.append(Stitch(ends[0], ends[1], s.right_wrong))
     return kept, dropped
+
+
+def collapse_until_clean(g: Garment, choose) -> tuple[Garment, list]:
+    """Repeatedly collapse, panel by panel, the edge `choose(g, i, panel)` names, until it names
+    none: choose returns None, or (edge, keep_start, report) where report(lost) makes the
+    diagnostic (`lost` says which stitches on the edge were dropped). Stitches are re-indexed."""
+    diags = []
+    for i in range(len(g.panels)):
+        while True:
+            p = g.panels[i]
+            n = len(p.vertices)
+            if n <= 3 or len(p.edges) != n or not is_finite(p):
+                break
+            choice = choose(g, i, p)
+            if choice is None:
+                break
+            e, keep_start, report = choice
+            new, index = collapse_edge(p, e, keep_start)
+            stitches, dropped = reindex_stitches(g.stitches, p.name, index)
+            diags.append(report(f"; stitch {', '.join(str(k + 1) for k in dropped)} on it dropped" if dropped else ""))
+            g = replace(g, panels=g.panels[:i] + (new,) + g.panels[i + 1:], stitches=tuple(stitches))
+    return g, diags

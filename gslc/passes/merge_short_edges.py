@@ -7,15 +7,13 @@ dropped; stitch indices past it shift down. Panels that would keep fewer than 3 
 left to `drop_invalid_panels`."""
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
 from .. import geometry
 from ..diagnostics import Diagnostic, make
 from ..ir import Garment, Panel
 from . import Pass
-from ._shared import collapse_edge, edge_length, edge_name, is_finite, reindex_stitches
+from ._shared import collapse_until_clean, edge_length, edge_name
 from .panel_geometry import SHORT_EDGE_CM
 
 
@@ -31,36 +29,28 @@ def _turn(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.arccos(np.clip(a @ b, -1.0, 1.0)))
 
 
+def _choose(g: Garment, i: int, p: Panel):
+    n = len(p.vertices)
+    lengths = [edge_length(p, e) for e in range(n)]
+    short = [e for e in range(n) if lengths[e] < SHORT_EDGE_CM]
+    if not short:
+        return None
+    e = short[0]
+    prev_i, next_i = (e - 1) % n, (e + 1) % n
+    d = p.vertices[(e + 1) % n] - p.vertices[e]
+    d = d / max(float(np.hypot(*d)), 1e-300)
+    # keep_start: the next edge stretches back to the short edge's start, and vice versa
+    turn_next = _turn(d, _direction(p, next_i, at_end=False))
+    turn_prev = _turn(_direction(p, prev_i, at_end=True), d)
+    keep_start = turn_next < turn_prev
+    into, angle = (next_i, turn_next) if keep_start else (prev_i, turn_prev)
+    return e, keep_start, lambda lost: make(
+        "GSL601", f"{edge_name(g, i, e)} is {lengths[e] * 10:.3f} mm long", ("panels", i, "edges", e),
+        fix=f"merged into edge {into} (turning {np.degrees(angle):.1f}° from it), later edges renumbered{lost}")
+
+
 def run(g: Garment) -> tuple[Garment, list[Diagnostic]]:
-    diags = []
-    for i in range(len(g.panels)):
-        while True:
-            p = g.panels[i]
-            n = len(p.vertices)
-            if n <= 3 or len(p.edges) != n or not is_finite(p):
-                break
-            lengths = [edge_length(p, e) for e in range(n)]
-            short = [e for e in range(n) if lengths[e] < SHORT_EDGE_CM]
-            if not short:
-                break
-            e = short[0]
-            prev_i, next_i = (e - 1) % n, (e + 1) % n
-            d = p.vertices[(e + 1) % n] - p.vertices[e]
-            d = d / max(float(np.hypot(*d)), 1e-300)
-            # keep_start: the next edge stretches back to the short edge's start, and vice versa
-            turn_next = _turn(d, _direction(p, next_i, at_end=False))
-            turn_prev = _turn(_direction(p, prev_i, at_end=True), d)
-            keep_start = turn_next < turn_prev
-            new, index = collapse_edge(p, e, keep_start)
-            stitches, dropped = reindex_stitches(g.stitches, p.name, index)
-            into, angle = (next_i, turn_next) if keep_start else (prev_i, turn_prev)
-            lost = f"; stitch {', '.join(str(k + 1) for k in dropped)} on it dropped" if dropped else ""
-            diags.append(make("GSL601", f"{edge_name(g, i, e)} is {lengths[e] * 10:.3f} mm long",
-                              ("panels", i, "edges", e),
-                              fix=f"merged into edge {into} (turning {np.degrees(angle):.1f}° from it), "
-                                  f"later edges renumbered{lost}"))
-            g = replace(g, panels=g.panels[:i] + (new,) + g.panels[i + 1:], stitches=tuple(stitches))
-    return g, diags
+    return collapse_until_clean(g, _choose)
 
 
 PASS = Pass("merge_short_edges", "repair", run,
