@@ -251,6 +251,20 @@ def apply_dx(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], dx: wp.array[wp.ve
         push_without_kick(x, x_prev, i, x[i] + d, d / length, keep_tangential)
 
 
+@wp.func
+def outward_normal(mesh: wp.uint64, face: int, u: float, v: float, sign: float, p: wp.vec3):
+    """Unit normal of the body at its closest point to p, pointing from the body towards p
+    (the face normal when p lies on the surface)."""
+    d = p - wp.mesh_eval_position(mesh, face, u, v)
+    dist = wp.length(d)
+    n = wp.mesh_eval_face_normal(mesh, face)
+    if dist > 1.0e-5:
+        n = d / dist
+        if sign < 0.0:
+            n = -n
+    return n
+
+
 @wp.kernel
 def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int], offset: wp.array[wp.vec3],
                 body: wp.uint64, reach: float, near: wp.array[int], plane_p: wp.array[wp.vec3],
@@ -268,17 +282,9 @@ def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int]
     q = wp.mesh_query_point_sign_normal(body, p, reach)
     if not q.result:
         return
-    cp = wp.mesh_eval_position(body, q.face, q.u, q.v)
-    d = p - cp
-    dist = wp.length(d)
-    n = wp.mesh_eval_face_normal(body, q.face)
-    if dist > 1.0e-5:
-        n = d / dist
-        if q.sign < 0.0:
-            n = -n
     near[i] = 1
-    plane_p[i] = cp
-    plane_n[i] = n
+    plane_p[i] = wp.mesh_eval_position(body, q.face, q.u, q.v)
+    plane_n[i] = outward_normal(body, q.face, q.u, q.v, q.sign, p)
 
 
 @wp.kernel
@@ -309,13 +315,7 @@ def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array
         if not q.result:
             return
         c = wp.mesh_eval_position(mesh, q.face, q.u, q.v)
-        d = p - c
-        dist = wp.length(d)
-        n = wp.mesh_eval_face_normal(mesh, q.face)
-        if dist > 1.0e-5:
-            n = d / dist
-            if q.sign < 0.0:
-                n = -n
+        n = outward_normal(mesh, q.face, q.u, q.v, q.sign, p)
     elif near[i] == 0:
         return
     sd = wp.dot(p - c, n)
