@@ -55,6 +55,19 @@ def body_obj(shared_dir) -> Path:
     return shared_dir / "bodies" / "mean_all.obj"
 
 
+def assert_well_formed_diagnostics(result, text) -> None:
+    """What every entry point promises on any input: each diagnostic has a documented code and a
+    span inside the text, and no garment comes back without an error saying why."""
+    from gslc.diagnostics import CODES, Severity
+
+    for d in result.diagnostics:
+        assert d.code in CODES
+        if d.span is not None:
+            assert 0 <= (d.span.start or 0) <= len(text)
+    if result.garment is None:
+        assert any(d.severity is Severity.ERROR for d in result.diagnostics)
+
+
 def byte_tokenizer():
     """An llguidance tokenizer whose tokens are the 256 bytes (+ EOS): token id = byte value."""
     import llguidance as llg

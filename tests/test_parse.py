@@ -8,11 +8,11 @@ import re
 import pytest
 
 from gslc import parse, print_gsl
-from gslc.diagnostics import CODES, Severity
+from gslc.diagnostics import Severity
 from gslc.document import compact_text
 from gslc.grammar import canonical_parser
 
-from conftest import example_paths
+from conftest import assert_well_formed_diagnostics, example_paths
 
 EXAMPLES = example_paths()
 
@@ -84,13 +84,7 @@ def test_corruptions_never_raise(example_text):
             else:
                 chars.insert(i, rng.choice(alphabet))
         text = "".join(chars)
-        r = parse(text)
-        for d in r.diagnostics:
-            assert d.code in CODES
-            if d.span is not None:
-                assert 0 <= (d.span.start or 0) <= len(text)
-        if r.garment is None:
-            assert any(d.severity is Severity.ERROR for d in r.diagnostics)
+        assert_well_formed_diagnostics(parse(text), text)
 
 
 def test_syntax_error_position_and_expectation():

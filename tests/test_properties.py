@@ -17,7 +17,7 @@ from gslc.format import format_source
 from gslc.lint import lint_text
 from gslc.testing import documents, garments, mutated_documents
 
-from conftest import ROOT, example_paths
+from conftest import ROOT, assert_well_formed_diagnostics, example_paths
 
 
 @given(garments())
@@ -64,13 +64,7 @@ def test_encode_decode_encode_is_a_fixed_point(g):
 
 @given(mutated_documents())
 def test_lint_never_raises_on_mutated_documents(text):
-    res = lint_text(text)
-    for d in res.diagnostics:
-        assert d.code in CODES
-        if d.span is not None:
-            assert 0 <= (d.span.start or 0) <= len(text)
-    if res.garment is None:
-        assert any(d.severity is Severity.ERROR for d in res.diagnostics)
+    assert_well_formed_diagnostics(lint_text(text), text)
 
 
 @given(st.binary(max_size=2000))
