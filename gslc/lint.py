@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 from .diagnostics import Diagnostic, has_errors, make
-from .document import print_gsl
+from .document import compact_text, print_gsl
 from .ir import Garment
 from .parse import ParseResult, attach_spans, parse, read_file
 
@@ -33,9 +33,11 @@ def lint_parsed(parsed: ParseResult, passes: list[str] | None = None) -> LintRes
         extra = run_analysis(g, passes)
         if extra:
             diags += [replace(d, file=parsed.filename) for d in attach_spans(parsed.text, extra)]
-        if not diags and print_gsl(g) != parsed.text and print_gsl(g, compact=True) != parsed.text:
-            diags.append(replace(make("GSL302", "the document is not in canonical layout", (),
-                                      help="run `gslc fmt` to rewrite it"), file=parsed.filename))
+        if not diags:
+            canonical = print_gsl(g)  # the compact layout is the same text without whitespace
+            if parsed.text not in (canonical, compact_text(canonical)):
+                diags.append(replace(make("GSL302", "the document is not in canonical layout", (),
+                                          help="run `gslc fmt` to rewrite it"), file=parsed.filename))
     return LintResult(parsed, diags)
 
 
