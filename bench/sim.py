@@ -52,13 +52,13 @@ def load_garments(paths: list[str], limit: int | None, only: list[str] | None = 
     return out
 
 
-def lower_all(garments, resolution):
+def lower_all(garments, resolution, merge=False):
     from gslc.lower import lower
 
     meshes, t = [], time.perf_counter()
     for name, g in garments:
         try:
-            meshes.append(g if isinstance(g, Exception) else lower(g, resolution=resolution, merge=False))
+            meshes.append(g if isinstance(g, Exception) else lower(g, resolution=resolution, merge=merge))
         except Exception as e:  # reported as a `crashes` result by the simulator
             meshes.append(e)
     return meshes, time.perf_counter() - t
@@ -86,6 +86,25 @@ def summary(title, results, wall):
                 garments_per_s=n / wall)
 
 
+def config_with(cfg, overrides: list[str]):
+    """`cfg` with FIELD=VALUE overrides, each value parsed as the field's current type."""
+    import dataclasses
+
+    changes = {}
+    for item in overrides:
+        key, _, value = item.partition("=")
+        if key not in {f.name for f in dataclasses.fields(cfg)}:
+            sys.exit(f"--set: SimConfig has no field {key!r}")
+        old = getattr(cfg, key)
+        if isinstance(old, bool):
+            changes[key] = value.lower() in ("1", "true", "yes")
+        elif isinstance(old, tuple):
+            changes[key] = tuple(v for v in value.split(",") if v)
+        else:
+            changes[key] = type(old)(value)
+    return dataclasses.replace(cfg, **changes)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--garments", nargs="*", default=[], help="GSL documents or folders (default: the shared specs)")
@@ -100,6 +119,9 @@ def main():
     ap.add_argument("--batch", type=int, default=16, help="garments per solve in batched mode")
     ap.add_argument("--mode", choices=("sequential", "batched", "both"), default="sequential")
     ap.add_argument("--json", help="write the per-garment reports and summaries here")
+    ap.add_argument("--merge", action="store_true", help="lower with welded seams (default: unmerged, sewn)")
+    ap.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE",
+                    help="SimConfig overrides for experiments, e.g. gravity=9.81 iterations=4")
     args = ap.parse_args()
 
     from gslc.sim import SimConfig, drape_many, load_body, resolve_device
@@ -107,9 +129,9 @@ def main():
     device = resolve_device(args.device)
     body = load_body(args.body, segmentation=args.segmentation or None)
     garments = load_garments(args.garments, args.limit, args.only)
-    meshes, t_lower = lower_all(garments, args.resolution)
+    meshes, t_lower = lower_all(garments, args.resolution, args.merge)
     names = [n for n, _ in garments]
-    cfg = SimConfig()
+    cfg = config_with(SimConfig(), args.set)
     import warp as wp
 
     card = wp.get_device(device).name
@@ -120,7 +142,10 @@ def main():
     t = time.perf_counter()
     drape_many(meshes[:1], body, SimConfig(max_frames=2), device, names[:1])  # compile/load the kernels
     print(f"kernel load (compile if not cached) + 2-frame warm-up: {time.perf_counter() - t:.1f} s")
-    report = dict(device=device, card=card, resolution=args.resolution, summaries=[], garments={})
+    if args.set or args.merge:
+        print(f"settings: {' '.join(args.set) or 'protocol defaults'}; seams {'merged' if args.merge else 'sewn'}")
+    report = dict(device=device, card=card, resolution=args.resolution, settings=args.set, merged=args.merge,
+                  summaries=[], garments={})
     runs = []
     if args.mode in ("sequential", "both"):
         runs.append(("sequential (one garment per solve)", 1))

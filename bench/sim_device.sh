@@ -6,17 +6,17 @@
 #   bench/sim_device.sh install     # there: unpacks warp-lang and the small wheels into /tmp/site
 #   bench/sim_device.sh bench ARGS  # there: PYTHONPATH=/tmp/site python bench/sim.py ARGS
 #
-# device/ holds: w1/, w2/ (warp-lang 1.19 without its examples and tests, xz-compressed and split
+# device/ holds: w1/, w2/ (the installed warp-lang version without its examples and tests, xz-compressed and split
 # in two parts of < 50 MB, since one call carries at most 64 MiB: carry w1 in one call and w2 in
 # the next, each copying its part to /tmp at once), whl/ (lark, shapely, triangle for CPython
-# 3.12), garments/ (the 164 shared specs as GSL documents) and data/mean_all.obj.
+# 3.12), garments/ (the 164 shared specs as GSL documents) and data/ (mean_all.obj and its segmentation).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
 case "${1:-}" in
   prepare)
     mkdir -p device/whl device/garments device/data device/w1 device/w2 /tmp/gslc-warp
-    cp ../shared/data/garmentcode/bodies/mean_all.obj device/data/
+    cp ../shared/data/garmentcode/bodies/mean_all.obj ../shared/data/garmentcode/bodies/ggg_body_segmentation.json device/data/
     $PY - <<'EOF'
 import json
 from pathlib import Path
@@ -37,9 +37,10 @@ EOF
         --platform manylinux_2_28_x86_64 --platform manylinux_2_17_x86_64 --platform manylinux2014_x86_64 \
         -d device/whl "$pkg"
     done
-    $PY -m pip download -q --no-deps warp-lang==1.19.0 -d /tmp/gslc-warp
+    WARP=$($PY -c "import warp; print(warp.config.version)")
+    $PY -m pip download -q --no-deps --only-binary=:all: --platform manylinux_2_28_x86_64 --platform manylinux_2_34_x86_64 "warp-lang==$WARP" -d /tmp/gslc-warp
     rm -rf /tmp/gslc-warp/x && mkdir -p /tmp/gslc-warp/x
-    (cd /tmp/gslc-warp/x && unzip -q ../warp_lang-1.19.0-*manylinux*x86_64.whl && rm -rf warp/examples warp/tests)
+    (cd /tmp/gslc-warp/x && unzip -q ../warp_lang-$WARP-*manylinux*x86_64.whl && rm -rf warp/examples warp/tests)
     tar -C /tmp/gslc-warp/x -cf - warp | xz -T2 -9 > /tmp/gslc-warp/warp.tar.xz
     split -n 2 -d /tmp/gslc-warp/warp.tar.xz /tmp/gslc-warp/part
     mv /tmp/gslc-warp/part00 device/w1/ && mv /tmp/gslc-warp/part01 device/w2/
@@ -53,7 +54,7 @@ EOF
   bench)
     shift
     PYTHONPATH=/tmp/site:. PYTHONUNBUFFERED=1 python3 bench/sim.py --garments device/garments \
-      --body device/data/mean_all.obj "$@"
+      --body device/data/mean_all.obj --segmentation device/data/ggg_body_segmentation.json "$@"
     ;;
   *)
     sed -n '2,14p' "$0"; exit 2 ;;
