@@ -124,6 +124,7 @@ def main():
                     help="SimConfig overrides for experiments, e.g. gravity=9.81 iterations=4")
     args = ap.parse_args()
 
+    from gslc.fileio import atomic_write_text
     from gslc.sim import SimConfig, drape_many, load_body, resolve_device
 
     device = resolve_device(args.device)
@@ -164,12 +165,13 @@ def main():
                       f"{r.body_intersections:6d} {r.self_intersections:6d} {10 * r.max_stitch_gap_cm:6.1f} "
                       f"{10 * r.max_penetration_cm:6.1f}", flush=True)
             results += part
+            if args.json:  # after every solve: a run stopped at a time limit keeps what it finished
+                report["garments"][title] = [r.to_dict() for r in results]
+                atomic_write_text(args.json, json.dumps(report, indent=1, default=float))
         wall = time.perf_counter() - t
         report["summaries"].append(summary(title, results, wall))
         report["garments"][title] = [r.to_dict() for r in results]
     if args.json:
-        from gslc.fileio import atomic_write_text
-
         atomic_write_text(args.json, json.dumps(report, indent=1, default=float))
 
 

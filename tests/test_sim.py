@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parent.parent
 SKIRT = ROOT / "examples" / "rand_FPSMHLZATP.gsl.json"  # skirt with a waistband
 SHIRT = ROOT / "examples" / "rand_51JWFTSYE7.gsl.json"  # sleeveless shirt
 RES = 3.0  # cm: coarse, for the CI budget
-FRAMES = 700
+FRAMES = 1000  # the shirt settles by frame ~830 under the protocol's slow dynamics
 CFG = SimConfig()
 
 

@@ -342,9 +342,10 @@ def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array
 @wp.kernel
 def update_velocity(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], v: wp.array[wp.vec3], vgar: wp.array[int],
                     active: wp.array[int], closing: wp.array[int], damping: float, closing_damping: float,
-                    max_speed: float, dt: float):
+                    drag: float, max_speed: float, dt: float):
     """v from the substep's displacement; damped (more strongly while the stitches close, so the
-    panels glide together rather than swing); clamped to `max_speed` (cm/s)."""
+    panels glide together rather than swing), slowed by quadratic drag (`drag` per cm: the factor
+    exp(-drag |v| dt), GarmentCode's global damping); clamped to `max_speed` (cm/s)."""
     i = wp.tid()
     g = vgar[i]
     if active[g] == 0:
@@ -353,6 +354,8 @@ def update_velocity(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], v: wp.array
     vi = (x[i] - x_prev[i]) / dt
     vi = vi * wp.where(closing[g] != 0, closing_damping, damping)
     s = wp.length(vi)
+    if drag > 0.0:
+        vi = vi * wp.exp(-drag * s * dt)
     if s > max_speed:
         vi = vi * (max_speed / s)
     v[i] = vi
@@ -463,10 +466,11 @@ def count_self_crossings(edges: wp.array[wp.vec2i], x: wp.array[wp.vec3], vgar: 
 @wp.kernel
 def body_distance(x: wp.array[wp.vec3], vgar: wp.array[int], offset: wp.array[wp.vec3], body: wp.uint64,
                   radius: float, sd: wp.array[float]):
-    """Signed distance of each vertex to the body (negative inside), `radius` where farther."""
+    """Signed distance of each vertex to the body (negative inside), `radius` where farther. Inside
+    by the winding number: far from the surface the angle-weighted normal test is not reliable."""
     i = wp.tid()
     p = x[i] - offset[vgar[i]]
-    q = wp.mesh_query_point_sign_normal(body, p, radius)
+    q = wp.mesh_query_point_sign_winding_number(body, p, radius)
     sd[i] = radius
     if q.result:
         dist = wp.length(p - wp.mesh_eval_position(body, q.face, q.u, q.v))

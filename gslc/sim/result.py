@@ -60,10 +60,16 @@ class SimConfig:
     # load_body(..., segmentation=...)); () turns it off
     sewing_ignores: tuple[str, ...] = ARMS
     closing_friction: float = 0.1  # while the stitches close, so seams slide over shoulders
-    gravity: float = 981.0  # cm/s²
-    damping: float = 2.0  # 1/s: velocity decays as exp(-damping t)
+    # GarmentCode's dynamics as its simulator runs them: it sets Warp's gravity (0, -9.81, 0) and
+    # its global damping (0.25, 0, 25) in a scene measured in centimetres, so its garments fall at
+    # 9.81 cm/s² (1 % of g) under quadratic drag and never move faster than 25 cm/s. Its draping
+    # success and its draped meshes are those of this slow, nearly quasi-static settling;
+    # `gravity=981.0, drag=0.0, max_speed=2500.0, damping=2.0` is physical gravity (docs/simulation.md)
+    gravity: float = 9.81  # cm/s²
+    damping: float = 0.0  # 1/s: velocity decays as exp(-damping t)
     closing_damping: float = 30.0  # 1/s, while the stitches close
-    max_speed: float = 2500.0  # cm/s (GarmentCode global_max_velocity 25 m/s)
+    drag: float = 0.25  # 1/cm: quadratic drag, v × exp(-drag |v| dt) (GarmentCode's global damping factor)
+    max_speed: float = 25.0  # cm/s (GarmentCode's global_max_velocity, in its centimetre scene)
     closing_speed: float = 300.0  # cm/s: stitches and overstretched edges close at most this fast
     stretch_compliance: float = 1.0e-8  # XPBD compliance (normalized masses, s²): nearly inextensible
     compress_compliance: float = 2.0e-7  # cloth buckles rather than resisting compression

@@ -127,7 +127,8 @@ class BatchSolver:
         self.filter_distance = cfg.self_filter_edges * mean_edge
         self.cloth_mesh = wp.Mesh(points=self.x, indices=self.tri)
         body_points = _wp(body.vertices, wp.vec3, d)
-        self.body = wp.Mesh(points=body_points, indices=_wp(body.faces.reshape(-1).astype(np.int32), int, d))
+        self.body = wp.Mesh(points=body_points, indices=_wp(body.faces.reshape(-1).astype(np.int32), int, d),
+                            support_winding_number=True)  # for the inside test of the final measurements
         # while sewing, panels other than sleeves collide with the body less the ignored parts (arms)
         sewing_faces = body.faces_without(cfg.sewing_ignores)
         self.sewing_body = self.body
@@ -194,7 +195,7 @@ class BatchSolver:
                                           self.sewing_body.id, self.through_arms, self.sewn, 0 if cfg.body_planes else 1, cfg.body_thickness, cfg.body_query_radius],
                       device=d)
             wp.launch(K.update_velocity, n, [self.x, self.x_prev, self.v, self.vgar, self.active, self.closing,
-                                             damping, math.exp(-cfg.closing_damping * dt), cfg.max_speed, dt],
+                                             damping, math.exp(-cfg.closing_damping * dt), cfg.drag, cfg.max_speed, dt],
                       device=d)
         wp.launch(K.zero_stats, self.stats.shape, [self.stats], device=d)
         wp.launch(K.frame_stats, n, [self.x, self.x_frame, self.vgar, self.active, self.offset, self.box_lo,
@@ -325,7 +326,7 @@ class BatchSolver:
                   device=d)
         wp.launch(K.count_self_crossings, ne, [self.edges, self.x, self.vgar, self.cloth_mesh.id, self.tri,
                                                self.partner_offsets, self.partners, self_hits], device=d)
-        radius = 10.0
+        radius = 50.0  # deeper than any limb is thick: a vertex deep inside still counts
         wp.launch(K.body_distance, len(self.vgar_np), [self.x, self.vgar, self.offset, self.body.id, radius, sd],
                   device=d)
         x = self.x.numpy().astype(np.float64)
