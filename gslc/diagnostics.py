@@ -149,7 +149,7 @@ _CODES = [
     Code("GSL705", E, "cannot encode panel", "A panel lacks usable vertices or edges."),
     # --- GSL8xx: lowering to a mesh ---------------------------------------------------
     Code("GSL801", E, "panel cannot be meshed", "The panel's outline, discretized at the lowering resolution, is not a simple polygon (or the triangulator failed on it); the message says why. A finer resolution or a repair of the outline helps."),
-    Code("GSL802", E, "seam collapses an edge", "Sewing the stitches (transitively, through shared corners) would join both ends of a stitched edge into one vertex."),
+    Code("GSL802", E, "seam collapses an edge", "Sewing the stitches (transitively, through shared corners) would join both ends of a stitched edge into one vertex (two crossed stitches between adjacent edges of two panels do). Lint's stitch_geometry pass reports it from the corners; lowering refuses such a garment."),
     Code("GSL803", E, "mesh would be too large", "At the requested resolution the garment's box mesh would exceed 4 million faces (the panel area or the resolution is off by orders of magnitude); nothing is allocated."),
 ]
 

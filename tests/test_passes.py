@@ -229,6 +229,31 @@ def test_stitch_geometry_reports_a_flipped_pairing(garment):
     assert [(x.code, x.path) for x in d] == [("GSL504", ("stitches", k, "right_wrong"))]
 
 
+def test_stitch_geometry_reports_seams_that_collapse_an_edge_as_lowering_does():
+    # found by hypothesis: two crossed stitches between adjacent edges of two panels; lint was
+    # clean and lowering refused it (GSL802)
+    from gslc.ir import Meta, Placement
+    from gslc.lower import LoweringError, lower
+
+    place = Placement(translation=(0.0, 40.0, 5.0), rotation=(0.0, 0.0, 0.0))
+    back = Panel("back_0", np.array([[32.0, 16.0], [9.34, 30.548], [7.796, 10.284], [18.836, 6.412]]),
+                 (Line(),) * 4, place)
+    belt = Panel("belt_1", np.array([[34.0, 17.0], [31.92, 25.152], [24.332, 32.34], [3.38, 27.176], [0.172, 19.4]]),
+                 (Line(),) * 5, place)
+    crossed = (Stitch(EdgeRef("back_0", 1), EdgeRef("belt_1", 2), True),
+               Stitch(EdgeRef("back_0", 2), EdgeRef("belt_1", 1), False))
+    g = Garment((back, belt), crossed, Meta(scale=2.5, samples=3))
+    d = analysis("stitch_geometry")(g)[1]
+    assert [(x.code, x.path) for x in d] == [("GSL802", ("stitches", 0))] * 2
+    assert {"edge 1 of panel 'back_0'", "edge 2 of panel 'belt_1'"} == {m.message.split("both ends of ")[1].split(" into")[0] for m in d}
+    with pytest.raises(LoweringError) as e:
+        lower(g, resolution=2.0)
+    assert {x.code for x in e.value.diagnostics} == {"GSL802"}
+    straight = (crossed[0], replace(crossed[1], right_wrong=True))  # the same edges, uncrossed: sewable
+    assert "GSL802" not in {x.code for x in analysis("stitch_geometry")(replace(g, stitches=straight))[1]}
+    lower(replace(g, stitches=straight), resolution=2.0)
+
+
 def test_stitch_geometry_reports_length_mismatch_and_cross_body_seams(garments):
     run = analysis("stitch_geometry")
     found = set()

@@ -168,6 +168,21 @@ def test_tube_closes_around_a_box_and_stays_out_of_it():
     assert r.closing_frames >= CFG.zero_gravity_frames
 
 
+def test_protocol_dynamics_are_garmentcodes_and_physical_gravity_is_an_option():
+    # the tube sewn around the box, then held for nothing (no attachments) and let fall past it:
+    # GarmentCode's 9.81 cm/s² under drag and a 25 cm/s cap moves it centimetres in 60 frames of
+    # gravity, physical gravity about a metre (free fall: 981/2 · 1 s² ≈ 490 cm, less the damping)
+    body = box_body()
+    mesh = tube()
+    cfg = SimConfig(attachment_labels=())
+    frames = cfg.zero_gravity_frames + 60
+    slow = drape(mesh, body, cfg, device="cpu", name="slow", max_frames=frames)
+    fast = drape(mesh, body, cfg.with_physical_gravity(), device="cpu", name="fast", max_frames=frames)
+    assert cfg.gravity == 9.81 and cfg.max_speed == 25.0 and cfg.drag == 0.25
+    assert 0.0 <= slow.drop_cm < 10.0, slow.drop_cm
+    assert fast.drop_cm > 50.0, fast.drop_cm
+
+
 @pytest.fixture(scope="module")
 def mean_all(body_obj):
     return load_body(body_obj, segmentation=body_obj.parent / "ggg_body_segmentation.json")

@@ -37,6 +37,9 @@ def add_arguments(name, p):
     p.add_argument("--resolution", type=float, default=1.0, help="mesh edge length in cm (default 1)")
     p.add_argument("--batch", type=int, default=1, metavar="N",
                    help="garments simulated together in one solve (GPU throughput; default 1)")
+    p.add_argument("--physical-gravity", action="store_true",
+                   help="g = 981 cm/s² without GarmentCode's drag and 25 cm/s cap (default: GarmentCode's "
+                        "dynamics, 9.81 cm/s², as its simulator runs them)")
     p.add_argument("--format", default="obj", choices=("obj", "ply", "glb"), help="draped mesh format")
     p.add_argument("--quiet", "-q", action="store_true", help="no per-garment lines on stderr")
 
@@ -104,6 +107,7 @@ def run(name, args) -> int:
         print(f"gslc sim: {e}", file=sys.stderr)
         return 2
 
+    config = sim.SimConfig().with_physical_gravity() if args.physical_gravity else sim.SimConfig()
     meshes = [_lower_file(f, args.resolution) for f in files]
     tty = sys.stderr.isatty() and not args.quiet
     current = {"name": ""}
@@ -118,7 +122,7 @@ def run(name, args) -> int:
     for b in range(0, len(files), args.batch):
         part = slice(b, b + args.batch)
         current["name"] = stems[b] if args.batch == 1 else f"garments {b + 1}-{min(b + args.batch, len(files))}"
-        batch = sim.drape_many(meshes[part], body, None, device, stems[part], batch_size=args.batch,
+        batch = sim.drape_many(meshes[part], body, config, device, stems[part], batch_size=args.batch,
                                max_frames=args.frames, progress=progress)
         if tty:
             sys.stderr.write("\r" + " " * 70 + "\r")

@@ -47,8 +47,39 @@ def checkable(g: Garment, s: Stitch) -> bool:
     return stitch_refs_ok(g, s) and s.a != s.b and all(is_well_formed(g.panel(r.panel)) for r in (s.a, s.b))
 
 
+def collapsed_edges(g: Garment) -> list[tuple[int, str]]:
+    """(stitch index, "a" or "b") for each stitched edge whose two ends the stitches join into one
+    point, through the corners they share (two crossed stitches between adjacent edges of two
+    panels do): the lowering could not sew it (GSL802 there). Corners pair as lowering pairs
+    them: a's end meets b's start, or start meets start with right_wrong."""
+    corner: dict[tuple[str, int], int] = {}
+
+    def cid(panel: str, c: int) -> int:
+        return corner.setdefault((panel, c), len(corner))
+
+    ends = []
+    for k, s in enumerate(g.stitches):
+        if checkable(g, s):
+            e = [(cid(r.panel, r.edge), cid(r.panel, (r.edge + 1) % len(g.panel(r.panel).edges))) for r in (s.a, s.b)]
+            ends.append((k, e))
+    root = list(range(len(corner)))
+
+    def find(i: int) -> int:
+        while root[i] != i:
+            root[i] = root[root[i]]
+            i = root[i]
+        return i
+
+    for k, ((a0, a1), (b0, b1)) in ends:
+        for i, j in ((a0, b0), (a1, b1)) if g.stitches[k].right_wrong else ((a0, b1), (a1, b0)):
+            root[find(i)] = find(j)
+    return [(k, side) for k, e in ends for side, (c0, c1) in zip("ab", e) if find(c0) == find(c1)]
+
+
 def run(g: Garment) -> tuple[Garment, list[Diagnostic]]:
-    diags = []
+    diags = [make("GSL802", f"stitch {k + 1}: sewing joins both ends of {ref_name(getattr(g.stitches[k], side))} "
+                            f"into one vertex", ("stitches", k))
+             for k, side in collapsed_edges(g)]
     axis = garment_axis(g)
     for k, s in enumerate(g.stitches):
         if not checkable(g, s):
@@ -75,4 +106,4 @@ def run(g: Garment) -> tuple[Garment, list[Diagnostic]]:
 
 PASS = Pass("stitch_geometry", "analysis", run,
             "stitched edge lengths agree within a factor 3, each stitch pairs its ends the way that fits "
-            "in 3D, front/back seams do not cross the body")
+            "in 3D, front/back seams do not cross the body, no seam joins both ends of an edge")

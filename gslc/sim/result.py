@@ -64,7 +64,7 @@ class SimConfig:
     # its global damping (0.25, 0, 25) in a scene measured in centimetres, so its garments fall at
     # 9.81 cm/s² (1 % of g) under quadratic drag and never move faster than 25 cm/s. Its draping
     # success and its draped meshes are those of this slow, nearly quasi-static settling;
-    # `gravity=981.0, drag=0.0, max_speed=2500.0, damping=2.0` is physical gravity (docs/simulation.md)
+    # with_physical_gravity() is the physical alternative (docs/simulation.md)
     gravity: float = 9.81  # cm/s²
     damping: float = 0.0  # 1/s: velocity decays as exp(-damping t)
     closing_damping: float = 30.0  # 1/s, while the stitches close
@@ -84,6 +84,13 @@ class SimConfig:
     @property
     def dt(self) -> float:
         return 1.0 / (self.fps * self.substeps)
+
+    def with_physical_gravity(self) -> "SimConfig":
+        """This protocol with g = 981 cm/s², light linear damping and no drag or 25 cm/s cap: real
+        fabric falls and swings; GarmentCode's success rates are not measured this way."""
+        from dataclasses import replace
+
+        return replace(self, gravity=981.0, drag=0.0, max_speed=2500.0, damping=2.0)
 
 
 @dataclass

@@ -22,6 +22,7 @@ from hypothesis import strategies as st
 from .. import geometry
 from ..document import print_gsl
 from ..ir import Arc, Cubic, EdgeRef, Garment, Line, Meta, Panel, Placement, Quadratic, Stitch
+from ..passes.stitch_geometry import collapsed_edges
 from ..quantize import quantize
 
 NAMES = ("back", "belt", "collar", "cuff", "front", "hood", "leg", "pocket", "skirt", "sleeve", "torso", "yoke")
@@ -100,7 +101,7 @@ def garments(draw, max_panels: int = 5):
         if partners:
             stitch(a, draw(st.sampled_from(partners)))
     g = quantize(Garment(tuple(ps), tuple(stitches), meta))
-    assume(all(_is_simple(p) for p in g.panels))
+    assume(all(_is_simple(p) for p in g.panels) and not collapsed_edges(g))
     return g
 
 
