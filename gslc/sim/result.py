@@ -66,7 +66,10 @@ class SimConfig:
     # success and its draped meshes are those of this slow, nearly quasi-static settling;
     # with_physical_gravity() is the physical alternative (docs/simulation.md)
     gravity: float = 9.81  # cm/s²
-    damping: float = 0.0  # 1/s: velocity decays as exp(-damping t)
+    # GarmentCode's springs and bending elements carry their own damping (kd), which these XPBD
+    # constraints do not: 1/s of linear damping stands in (two tiered skirts that swayed past frame
+    # 2400 undamped settle by frames 220 and 440; the CPU subset keeps its labels)
+    damping: float = 1.0  # 1/s: velocity decays as exp(-damping t)
     closing_damping: float = 30.0  # 1/s, while the stitches close
     drag: float = 0.25  # 1/cm: quadratic drag, v × exp(-drag |v| dt) (GarmentCode's global damping factor)
     max_speed: float = 25.0  # cm/s (GarmentCode's global_max_velocity, in its centimetre scene)
