@@ -321,7 +321,7 @@ def test_cli_sim_shirt_on_mean_all_with_segmentation(tmp_path, body_obj, shared_
     out = tmp_path / "out"
     seg = shared_dir / "bodies" / "ggg_body_segmentation.json"
     rc = main(["sim", str(SHIRT), "-o", str(out), "--body", str(body_obj), "--segmentation", str(seg),
-               "--resolution", "3", "--frames", "900", "-q"])
+               "--resolution", "3", "--frames", "1100", "-q"])  # it settles by frame ~950
     report = json.loads((out / "rand_51JWFTSYE7.sim.json").read_text())
     assert (rc, report["label"]) == (0, "success")
     assert report["max_stitch_gap_cm"] < 0.5

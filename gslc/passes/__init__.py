@@ -37,6 +37,7 @@ _MODULES: list[str] = [
     "merge_short_edges",
     "drop_invalid_panels",
     "fix_orientation",
+    "drop_collapsing_stitches",
     # analysis (diagnose, never change)
     "panel_geometry",
     "curve_params",
