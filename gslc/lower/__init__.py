@@ -12,6 +12,7 @@ from .. import geometry
 from ..boxmesh import BoxMesh
 from ..diagnostics import Diagnostic, make
 from ..ir import EdgeRef, Garment
+from ..unionfind import components
 from .discretize import PanelBoundary, discretize
 from .place import ROTATION_ORDERS, place
 from .triangulate import TriangulationError, triangulate_loop
@@ -63,27 +64,6 @@ def stitch_vertex_pairs(garment: Garment, boundaries: list[PanelBoundary],
         vb = boundaries[ib].edge_vertices(s.b.edge) + offsets[ib]
         out.append(np.stack([va, vb if s.right_wrong else vb[::-1]], axis=1))
     return out
-
-
-def _components(n: int, pairs: np.ndarray) -> np.ndarray:
-    """Union-find over vertex pairs: each vertex's representative, the smallest index of its set
-    (so chains through several stitches at a shared corner end in one vertex)."""
-    root = list(range(n))
-
-    def find(i):
-        while root[i] != i:
-            root[i] = root[root[i]]
-            i = root[i]
-        return i
-
-    for i, j in pairs.tolist():
-        ri, rj = find(i), find(j)
-        if ri != rj:
-            root[max(ri, rj)] = min(ri, rj)
-    rep = np.arange(n, dtype=np.int64)
-    sewn = np.unique(pairs)
-    rep[sewn] = [find(i) for i in sewn.tolist()]
-    return rep
 
 
 def lower(garment: Garment, resolution: float = 1.0, merge: bool = True,
@@ -143,7 +123,7 @@ def lower(garment: Garment, resolution: float = 1.0, merge: bool = True,
     face_rest = uv[faces]
     per_stitch = stitch_vertex_pairs(garment, boundaries, np.asarray(offsets))
     pairs = np.concatenate(per_stitch) if per_stitch else np.zeros((0, 2), dtype=np.int64)
-    rep = _components(len(xyz), pairs)
+    rep = components(len(xyz), pairs)
 
     for k, (s, sp) in enumerate(zip(garment.stitches, per_stitch)):
         for side, ends in (("a", sp[[0, -1], 0]), ("b", sp[[0, -1], 1])):

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..diagnostics import Diagnostic, make
 from ..ir import Garment, Stitch
+from ..unionfind import components
 from . import Pass
 from ._shared import edge_length, garment_axis, is_well_formed, ref_name, stitch_refs_ok, to_world
 
@@ -57,23 +58,15 @@ def collapsed_edges(g: Garment) -> list[tuple[int, str]]:
     def cid(panel: str, c: int) -> int:
         return corner.setdefault((panel, c), len(corner))
 
-    ends = []
+    ends, pairs = [], []
     for k, s in enumerate(g.stitches):
         if checkable(g, s):
-            e = [(cid(r.panel, r.edge), cid(r.panel, (r.edge + 1) % len(g.panel(r.panel).edges))) for r in (s.a, s.b)]
+            (a0, a1), (b0, b1) = e = [(cid(r.panel, r.edge), cid(r.panel, (r.edge + 1) % len(g.panel(r.panel).edges)))
+                                      for r in (s.a, s.b)]
             ends.append((k, e))
-    root = list(range(len(corner)))
-
-    def find(i: int) -> int:
-        while root[i] != i:
-            root[i] = root[root[i]]
-            i = root[i]
-        return i
-
-    for k, ((a0, a1), (b0, b1)) in ends:
-        for i, j in ((a0, b0), (a1, b1)) if g.stitches[k].right_wrong else ((a0, b1), (a1, b0)):
-            root[find(i)] = find(j)
-    return [(k, side) for k, e in ends for side, (c0, c1) in zip("ab", e) if find(c0) == find(c1)]
+            pairs += [(a0, b0), (a1, b1)] if s.right_wrong else [(a0, b1), (a1, b0)]
+    rep = components(len(corner), np.array(pairs, dtype=np.int64).reshape(-1, 2))
+    return [(k, side) for k, e in ends for side, (c0, c1) in zip("ab", e) if rep[c0] == rep[c1]]
 
 
 def run(g: Garment) -> tuple[Garment, list[Diagnostic]]:
