@@ -18,7 +18,7 @@ demo: $(STAMP)
 	$(BIN)/python -m gslc.demo $(EXAMPLE) $(DEMO_OUT) --drape
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadfile  # one worker per core, a test file per worker (module fixtures built once)
 
 bench: $(STAMP)  # needs ../shared/data/garmentcode; tables go to the terminal (bench/RESULTS.md keeps the record)
 	$(BIN)/python bench/parse.py
