@@ -168,6 +168,37 @@ def test_tube_closes_around_a_box_and_stays_out_of_it():
     assert r.closing_frames >= CFG.zero_gravity_frames
 
 
+def test_a_stitch_across_a_limb_closes_on_the_surface_above_its_midpoint():
+    # a sleeve's front and back edges either side of the arm: the straight closing path runs
+    # through the arm; the stitch's target becomes the surface point above its midpoint (the top
+    # of the arm), as GarmentCode's seams welded at the midpoint and dragged out of the body do.
+    # A pair whose midpoint is outside the body keeps pulling straight.
+    import trimesh
+
+    from gslc.sim import kernels as K
+
+    m = trimesh.creation.cylinder(radius=4.0, height=60.0, sections=96)
+    m.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))  # along x
+    arm = wp.Mesh(points=wp.array(np.asarray(m.vertices) + [0.0, 100.0, 0.0], dtype=wp.vec3, device="cpu"),
+                  indices=wp.array(np.asarray(m.faces, dtype=np.int32).ravel(), dtype=int, device="cpu"))
+    x = np.array([[0.0, 103.0, 2.95], [0.0, 103.0, -2.95],  # either side of the arm, 1 cm below its top
+                  [5.0, 110.0, 2.0], [5.0, 110.0, -2.0]])  # above the arm
+    ij = np.array([[0, 1], [2, 3]], np.int32)
+    via = wp.zeros(2, dtype=wp.vec3, device="cpu")
+    via_on = wp.zeros(2, dtype=int, device="cpu")
+    one = wp.array(np.ones(1, np.int32), dtype=int, device="cpu")
+    zeros = wp.array(np.zeros(4, np.int32), dtype=int, device="cpu")
+    wp.launch(K.stitch_vias, 2, [wp.array(ij, dtype=wp.vec2i, device="cpu"),
+                                 wp.array(np.full(2, STITCH, np.int32), dtype=int, device="cpu"),
+                                 wp.array(x, dtype=wp.vec3, device="cpu"), wp.array(np.ones(4), dtype=float, device="cpu"),
+                                 zeros, one, wp.array(np.zeros(1, np.int32), dtype=int, device="cpu"),
+                                 wp.zeros(1, dtype=wp.vec3, device="cpu"), arm.id, arm.id, zeros,
+                                 CFG.stitch_via_reach, CFG.body_thickness, via, via_on], device="cpu")
+    assert via_on.numpy().tolist() == [1, 0]
+    # (the top of the 96-sided cylinder: within half a facet, 0.13 cm)
+    np.testing.assert_allclose(via.numpy()[0], [0.0, 104.0 + CFG.body_thickness, 0.0], atol=0.13)
+
+
 def test_protocol_dynamics_are_garmentcodes_and_physical_gravity_is_an_option():
     # the tube sewn around the box, then held for nothing (no attachments) and let fall past it:
     # GarmentCode's 9.81 cm/s² under drag and a 25 cm/s cap moves it centimetres in 60 frames of

@@ -34,12 +34,14 @@ def solve_distance(start: int, ij: wp.array[wp.vec2i], rest: wp.array[float], ki
                    lam: wp.array[float], x: wp.array[wp.vec3], inv_mass: wp.array[float], vgar: wp.array[int],
                    active: wp.array[int], closing: wp.array[int], stretch_compliance: float,
                    compress_compliance: float, bend_compliance: float, stitch_compliance: float,
-                   max_step: float, dt: float):
+                   via: wp.array[wp.vec3], via_on: wp.array[int], max_step: float, dt: float):
     """XPBD distance constraints of one colour (no two share a vertex). While a garment's
     stitches close, a stitch (or an edge stretched beyond twice its rest length: the seam triangles
     of a welded mesh) moves its pair by at most `max_step` cm per projection, so seams close at a
     bounded speed. Once closed, nothing is capped: a capped stitch would lose every sweep to the
-    uncapped fabric constraints and let a heavy skirt slide off its waistband."""
+    uncapped fabric constraints and let a heavy skirt slide off its waistband. A stitch whose
+    midpoint lies inside the body (`via_on`, from stitch_vias) sends both vertices to `via`, the
+    surface point above that midpoint, instead of straight at each other through the body."""
     k = start + wp.tid()
     i = ij[k][0]
     j = ij[k][1]
@@ -50,6 +52,19 @@ def solve_distance(start: int, ij: wp.array[wp.vec2i], rest: wp.array[float], ki
     wj = inv_mass[j]
     w = wi + wj
     if w == 0.0:
+        return
+    if via_on[k] != 0:
+        di = via[k] - x[i]
+        dj = via[k] - x[j]
+        if closing[g] != 0:
+            li = wp.length(di)
+            lj = wp.length(dj)
+            if li > max_step:
+                di = di * (max_step / li)
+            if lj > max_step:
+                dj = dj * (max_step / lj)
+        x[i] = x[i] + di
+        x[j] = x[j] + dj
         return
     d = x[i] - x[j]
     length = wp.length(d)
@@ -285,6 +300,39 @@ def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int]
     near[i] = 1
     plane_p[i] = wp.mesh_eval_position(body, q.face, q.u, q.v)
     plane_n[i] = outward_normal(body, q.face, q.u, q.v, q.sign, p)
+
+
+@wp.kernel
+def stitch_vias(ij: wp.array[wp.vec2i], kind: wp.array[int], x: wp.array[wp.vec3], inv_mass: wp.array[float],
+                vgar: wp.array[int], active: wp.array[int], closing: wp.array[int], offset: wp.array[wp.vec3],
+                body: wp.uint64, sewing_body: wp.uint64, through_arms: wp.array[int], reach: float,
+                thickness: float, via: wp.array[wp.vec3], via_on: wp.array[int]):
+    """Once per frame, for each stitch: when the midpoint of its two vertices lies inside the body
+    (within `reach` of the surface), the point `thickness` above the surface closest to it. A pair
+    sewn around a limb (a sleeve's front and back edges on either side of the arm) then closes over
+    the limb's surface, as GarmentCode's seams welded at the midpoint and dragged out of the body
+    do, instead of stalling on both sides of it. Pairs of panels that pass through the arms while
+    sewing ask the body less the arms then."""
+    k = wp.tid()
+    via_on[k] = 0
+    if kind[k] != STITCH:
+        return
+    i = ij[k][0]
+    j = ij[k][1]
+    g = vgar[i]
+    if active[g] == 0 or inv_mass[i] == 0.0 or inv_mass[j] == 0.0:
+        return
+    o = offset[g]
+    m = (x[i] + x[j]) * 0.5 - o
+    mesh = body
+    if closing[g] != 0 and through_arms[i] != 0 and through_arms[j] != 0:
+        mesh = sewing_body
+    q = wp.mesh_query_point_sign_normal(mesh, m, reach)
+    if not q.result or q.sign >= 0.0:
+        return
+    c = wp.mesh_eval_position(mesh, q.face, q.u, q.v)
+    via[k] = c + outward_normal(mesh, q.face, q.u, q.v, q.sign, m) * thickness + o
+    via_on[k] = 1
 
 
 @wp.kernel

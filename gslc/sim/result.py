@@ -47,6 +47,9 @@ class SimConfig:
     # could not close while both are held
     sewing_attachment_labels: tuple[str, ...] = ("right_collar", "left_collar", "strapless_top")
     body_thickness: float = 0.3  # cm kept between cloth and body (GarmentCode: 0.25)
+    # a stitch whose midpoint is inside the body, up to this deep, closes on the surface above it
+    # (kernels.stitch_vias); 0 turns it off
+    stitch_via_reach: float = 10.0  # cm
     body_query_radius: float = 2.0  # cm: how deep inside the body a vertex is still found
     body_planes: bool = True  # substeps collide with per-frame tangent planes (False: a BVH query each)
     frame_margin: float = 1.0  # cm a vertex may move in a frame: reach of the once-a-frame broad phases

@@ -112,6 +112,8 @@ class BatchSolver:
         self.con_rest = _wp(np.concatenate(rest) if rest else np.zeros(0), float, d)
         self.con_kind = _wp(np.concatenate(kind).astype(np.int32) if kind else np.zeros(0, np.int32), int, d)
         self.lam = wp.zeros(len(self.con_rest), dtype=float, device=d)
+        self.via = wp.zeros(len(self.con_rest), dtype=wp.vec3, device=d)
+        self.via_on = wp.zeros(len(self.con_rest), dtype=int, device=d)
         self.seam = _wp(seam.astype(np.int32), wp.vec2i, d)
         sewn = np.zeros(len(x), np.int32)
         sewn[seam.reshape(-1)] = 1
@@ -173,6 +175,11 @@ class BatchSolver:
                       [self.x, self.cloth_mesh.id, self.tri, self.vgar, self.active, self.closing, self.partner_offsets,
                        self.partners, self.uv, self.panel, self.filter_distance,
                        cfg.self_thickness + cfg.frame_margin, self.cand, self.n_cand], device=d)
+        if cfg.stitch_via_reach > 0 and len(self.con_rest):
+            wp.launch(K.stitch_vias, len(self.con_rest),
+                      [self.con_ij, self.con_kind, self.x, self.inv_mass, self.vgar, self.active, self.closing,
+                       self.offset, self.body.id, self.sewing_body.id, self.through_arms, cfg.stitch_via_reach,
+                       cfg.body_thickness, self.via, self.via_on], device=d)
         for _ in range(cfg.substeps):
             wp.launch(K.integrate, n, [self.x, self.x_prev, self.v, self.inv_mass, self.vgar, self.active,
                                        self.gravity_on, gravity, dt], device=d)
@@ -183,7 +190,8 @@ class BatchSolver:
                     wp.launch(K.solve_distance, b - a,
                               [a, self.con_ij, self.con_rest, self.con_kind, self.lam, self.x, self.inv_mass,
                                self.vgar, self.active, self.closing, cfg.stretch_compliance,
-                               cfg.compress_compliance, cfg.bend_compliance, 0.0, max_step, dt], device=d)
+                               cfg.compress_compliance, cfg.bend_compliance, 0.0, self.via, self.via_on, max_step,
+                               dt], device=d)
             wp.launch(K.hold_attached, n, [self.x, self.target_y, self.attached, self.vgar, self.active,
                                            self.attach_on], device=d)
             if cfg.self_collision:
