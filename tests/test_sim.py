@@ -292,6 +292,20 @@ def test_shirt_stays_on_the_torso(skirt_and_shirt):
     assert skirt_and_shirt[1].success, skirt_and_shirt[1]
 
 
+def test_trousers_settle_with_their_crotch_seam_between_the_thighs(mean_all, shared_dir):
+    # rand_8SWXQWLQB8: the corners of four panels sewn together at the crotch sit in the crevice
+    # between the thighs. Colliding with once-a-frame tangent planes, that junction swung 1.7 cm
+    # from one thigh's plane to the other's every other frame, 2,400 frames long
+    # (static_equilibrium); sewn vertices ask the body's BVH every substep and it settles
+    from gslc.codec.garmentcode import encode
+    from gslc.lower import lower
+
+    spec = json.loads(next(shared_dir.glob("sampled/*/rand_8SWXQWLQB8_specification.json")).read_text())
+    r = drape(lower(encode(spec)[0], resolution=RES, merge=False), mean_all, CFG, "cpu", "trousers", max_frames=600)
+    check_drape(r)
+    assert r.success and r.static, r
+
+
 def test_batch_matches_single_garments(mean_all, skirt_and_shirt):
     both = drape_many([lowered(SKIRT), lowered(SHIRT)], mean_all, CFG, "cpu", ["skirt", "shirt"], batch_size=2,
                       max_frames=FRAMES)

@@ -343,10 +343,12 @@ def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array
                  exact: int, thickness: float, radius: float):
     """Push vertices out to `thickness` above the body with position-based Coulomb friction: the
     tangential motion of this substep is cancelled up to `friction` × the push-out depth. The body
-    is the tangent plane from body_planes, except with `exact` and while a garment's stitches close
-    (its panels then sweep several centimetres a frame around shoulders and hips): then every
-    substep asks the BVH; then vertices marked `through_arms` ask `sewing_body` (the body less the
-    parts they may pass through while being sewn)."""
+    is the tangent plane from body_planes, except with `exact`, for sewn vertices, and while a
+    garment's stitches close (its panels then sweep several centimetres a frame around shoulders
+    and hips): then every substep asks the BVH. Sewn vertices always do: a seam junction pulled
+    into a crevice (a crotch between the thighs) swung from one thigh's plane to the other's
+    every other frame and never settled. While sewing, vertices marked `through_arms` ask
+    `sewing_body` (the body less the parts they may pass through while being sewn)."""
     i = wp.tid()
     g = vgar[i]
     if active[g] == 0:
@@ -355,7 +357,7 @@ def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array
     p = x[i] - o
     n = plane_n[i]
     c = plane_p[i]
-    if closing[g] != 0 or exact != 0:
+    if closing[g] != 0 or exact != 0 or sewn[i] != 0:
         mesh = body
         if closing[g] != 0 and through_arms[i] != 0:
             mesh = sewing_body
