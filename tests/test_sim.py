@@ -292,16 +292,19 @@ def test_shirt_stays_on_the_torso(skirt_and_shirt):
     assert skirt_and_shirt[1].success, skirt_and_shirt[1]
 
 
-def test_trousers_settle_with_their_crotch_seam_between_the_thighs(mean_all, shared_dir):
-    # rand_8SWXQWLQB8: the corners of four panels sewn together at the crotch sit in the crevice
-    # between the thighs. Colliding with once-a-frame tangent planes, that junction swung 1.7 cm
-    # from one thigh's plane to the other's every other frame, 2,400 frames long
-    # (static_equilibrium); sewn vertices ask the body's BVH every substep and it settles
+@pytest.mark.parametrize("name, frames", [("rand_8SWXQWLQB8", 600), ("rand_EU879KHOEO", 1200)])
+def test_cloth_in_a_crevice_settles(mean_all, shared_dir, name, frames):
+    # rand_8SWXQWLQB8 (trousers): the corners of four panels sewn together at the crotch sit in
+    # the crevice between the thighs; rand_EU879KHOEO (a top): front-panel cloth in the armpit,
+    # between arm and torso. Against once-a-frame tangent planes both swung 0.8-1.7 cm from one
+    # side's plane to the other's every other frame for all 2,400 frames (static_equilibrium);
+    # sewn vertices, and vertices whose plane turns by more than 60°, now ask the BVH every
+    # substep, and both settle (by frames 120 and ~1000)
     from gslc.codec.garmentcode import encode
     from gslc.lower import lower
 
-    spec = json.loads(next(shared_dir.glob("sampled/*/rand_8SWXQWLQB8_specification.json")).read_text())
-    r = drape(lower(encode(spec)[0], resolution=RES, merge=False), mean_all, CFG, "cpu", "trousers", max_frames=600)
+    spec = json.loads(next(shared_dir.glob(f"sampled/*/{name}_specification.json")).read_text())
+    r = drape(lower(encode(spec)[0], resolution=RES, merge=False), mean_all, CFG, "cpu", name, max_frames=frames)
     check_drape(r)
     assert r.success and r.static, r
 
