@@ -193,7 +193,8 @@ def test_a_stitch_across_a_limb_closes_on_the_surface_above_its_midpoint():
                                  wp.array(x, dtype=wp.vec3, device="cpu"), wp.array(np.ones(4), dtype=float, device="cpu"),
                                  zeros, one, wp.array(np.zeros(1, np.int32), dtype=int, device="cpu"),
                                  wp.zeros(1, dtype=wp.vec3, device="cpu"), arm.id, arm.id, zeros,
-                                 CFG.stitch_via_reach, CFG.body_thickness, via, via_on], device="cpu")
+                                 CFG.stitch_via_reach, CFG.body_thickness, CFG.stitch_tolerance, via, via_on],
+              device="cpu")
     assert via_on.numpy().tolist() == [1, 0]
     # (the top of the 96-sided cylinder: within half a facet, 0.13 cm)
     np.testing.assert_allclose(via.numpy()[0], [0.0, 104.0 + CFG.body_thickness, 0.0], atol=0.13)

@@ -316,13 +316,16 @@ def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int]
 def stitch_vias(ij: wp.array[wp.vec2i], kind: wp.array[int], x: wp.array[wp.vec3], inv_mass: wp.array[float],
                 vgar: wp.array[int], active: wp.array[int], closing: wp.array[int], offset: wp.array[wp.vec3],
                 body: wp.uint64, sewing_body: wp.uint64, through_arms: wp.array[int], reach: float,
-                thickness: float, via: wp.array[wp.vec3], via_on: wp.array[int]):
+                thickness: float, closed: float, via: wp.array[wp.vec3], via_on: wp.array[int]):
     """Once per frame, for each stitch: when the midpoint of its two vertices lies inside the body
     (within `reach` of the surface), the point `thickness` above the surface closest to it. A pair
     sewn around a limb (a sleeve's front and back edges on either side of the arm) then closes over
     the limb's surface, as GarmentCode's seams welded at the midpoint and dragged out of the body
     do, instead of stalling on both sides of it. Pairs of panels that pass through the arms while
-    sewing ask the body less the arms then."""
+    sewing ask the body less the arms then. A pair closer than `closed` is sewn and keeps its
+    plain stitch: sent to the surface above it, a closed pair in an armpit (where arm and torso
+    overlap and the nearest surface is inside the other part) jumped 4 cm between the two every
+    other frame."""
     k = wp.tid()
     via_on[k] = 0
     if kind[k] != STITCH:
@@ -330,7 +333,7 @@ def stitch_vias(ij: wp.array[wp.vec2i], kind: wp.array[int], x: wp.array[wp.vec3
     i = ij[k][0]
     j = ij[k][1]
     g = vgar[i]
-    if active[g] == 0 or inv_mass[i] == 0.0 or inv_mass[j] == 0.0:
+    if active[g] == 0 or inv_mass[i] == 0.0 or inv_mass[j] == 0.0 or wp.length(x[i] - x[j]) < closed:
         return
     o = offset[g]
     m = (x[i] + x[j]) * 0.5 - o
