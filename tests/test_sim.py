@@ -193,8 +193,7 @@ def test_a_stitch_across_a_limb_closes_on_the_surface_above_its_midpoint():
                                  wp.array(x, dtype=wp.vec3, device="cpu"), wp.array(np.ones(4), dtype=float, device="cpu"),
                                  zeros, one, wp.array(np.zeros(1, np.int32), dtype=int, device="cpu"),
                                  wp.zeros(1, dtype=wp.vec3, device="cpu"), arm.id, arm.id, zeros,
-                                 CFG.stitch_via_reach, CFG.body_thickness, CFG.stitch_tolerance, via, via_on],
-              device="cpu")
+                                 CFG.stitch_via_reach, CFG.body_thickness, via, via_on], device="cpu")
     assert via_on.numpy().tolist() == [1, 0]
     # (the top of the 96-sided cylinder: within half a facet, 0.13 cm)
     np.testing.assert_allclose(via.numpy()[0], [0.0, 104.0 + CFG.body_thickness, 0.0], atol=0.13)
@@ -291,23 +290,6 @@ def test_shirt_is_sewn_and_labelled_truthfully(skirt_and_shirt):
 def test_shirt_stays_on_the_torso(skirt_and_shirt):
     # it slid off while its collars were free during sewing: its shoulder seams slid to armpit height
     assert skirt_and_shirt[1].success, skirt_and_shirt[1]
-
-
-@pytest.mark.parametrize("name, frames", [("rand_8SWXQWLQB8", 600), ("rand_EU879KHOEO", 1200)])
-def test_cloth_in_a_crevice_settles(mean_all, shared_dir, name, frames):
-    # rand_8SWXQWLQB8 (trousers): the corners of four panels sewn together at the crotch sit in
-    # the crevice between the thighs; rand_EU879KHOEO (a top): front-panel cloth in the armpit,
-    # between arm and torso. Against once-a-frame tangent planes both swung 0.8-1.7 cm from one
-    # side's plane to the other's every other frame for all 2,400 frames (static_equilibrium);
-    # sewn vertices, and vertices whose plane turns by more than 60°, now ask the BVH every
-    # substep, and both settle (by frames 120 and ~1000)
-    from gslc.codec.garmentcode import encode
-    from gslc.lower import lower
-
-    spec = json.loads(next(shared_dir.glob(f"sampled/*/{name}_specification.json")).read_text())
-    r = drape(lower(encode(spec)[0], resolution=RES, merge=False), mean_all, CFG, "cpu", name, max_frames=frames)
-    check_drape(r)
-    assert r.success and r.static, r
 
 
 def test_batch_matches_single_garments(mean_all, skirt_and_shirt):

@@ -283,21 +283,14 @@ def outward_normal(mesh: wp.uint64, face: int, u: float, v: float, sign: float, 
 @wp.kernel
 def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int], offset: wp.array[wp.vec3],
                 body: wp.uint64, reach: float, near: wp.array[int], plane_p: wp.array[wp.vec3],
-                plane_n: wp.array[wp.vec3], crevice: wp.array[int], crevice_frames: int):
+                plane_n: wp.array[wp.vec3]):
     """Broad phase, once per frame: the body's tangent plane under each vertex within `reach` of it
     (closest point on the body mesh, outward normal from the angle-weighted inside/outside test).
     The substeps collide against these planes: over the centimetre a vertex moves in a frame the
-    body is nearly flat, and the BVH query is paid once per frame instead of once per substep.
-    A vertex whose plane turned by more than 60° since the last frame is in a crevice (an armpit,
-    a crotch): against planes it would swing from one side's plane to the other's every other
-    frame and never settle, so it asks the BVH every substep for the next `crevice_frames`."""
+    body is nearly flat, and the BVH query is paid once per frame instead of once per substep."""
     i = wp.tid()
     g = vgar[i]
-    was_near = near[i]
-    n_before = plane_n[i]
     near[i] = 0
-    if crevice[i] > 0:
-        crevice[i] = crevice[i] - 1
     if active[g] == 0:
         return
     p = x[i] - offset[g]
@@ -306,26 +299,20 @@ def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int]
         return
     near[i] = 1
     plane_p[i] = wp.mesh_eval_position(body, q.face, q.u, q.v)
-    n_now = outward_normal(body, q.face, q.u, q.v, q.sign, p)
-    plane_n[i] = n_now
-    if was_near != 0 and wp.dot(n_now, n_before) < 0.5:
-        crevice[i] = crevice_frames
+    plane_n[i] = outward_normal(body, q.face, q.u, q.v, q.sign, p)
 
 
 @wp.kernel
 def stitch_vias(ij: wp.array[wp.vec2i], kind: wp.array[int], x: wp.array[wp.vec3], inv_mass: wp.array[float],
                 vgar: wp.array[int], active: wp.array[int], closing: wp.array[int], offset: wp.array[wp.vec3],
                 body: wp.uint64, sewing_body: wp.uint64, through_arms: wp.array[int], reach: float,
-                thickness: float, closed: float, via: wp.array[wp.vec3], via_on: wp.array[int]):
+                thickness: float, via: wp.array[wp.vec3], via_on: wp.array[int]):
     """Once per frame, for each stitch: when the midpoint of its two vertices lies inside the body
     (within `reach` of the surface), the point `thickness` above the surface closest to it. A pair
     sewn around a limb (a sleeve's front and back edges on either side of the arm) then closes over
     the limb's surface, as GarmentCode's seams welded at the midpoint and dragged out of the body
     do, instead of stalling on both sides of it. Pairs of panels that pass through the arms while
-    sewing ask the body less the arms then. A pair closer than `closed` is sewn and keeps its
-    plain stitch: sent to the surface above it, a closed pair in an armpit (where arm and torso
-    overlap and the nearest surface is inside the other part) jumped 4 cm between the two every
-    other frame."""
+    sewing ask the body less the arms then."""
     k = wp.tid()
     via_on[k] = 0
     if kind[k] != STITCH:
@@ -333,7 +320,7 @@ def stitch_vias(ij: wp.array[wp.vec2i], kind: wp.array[int], x: wp.array[wp.vec3
     i = ij[k][0]
     j = ij[k][1]
     g = vgar[i]
-    if active[g] == 0 or inv_mass[i] == 0.0 or inv_mass[j] == 0.0 or wp.length(x[i] - x[j]) < closed:
+    if active[g] == 0 or inv_mass[i] == 0.0 or inv_mass[j] == 0.0:
         return
     o = offset[g]
     m = (x[i] + x[j]) * 0.5 - o
@@ -348,13 +335,37 @@ def stitch_vias(ij: wp.array[wp.vec2i], kind: wp.array[int], x: wp.array[wp.vec3
     via_on[k] = 1
 
 
-@wp.func
-def push_out(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], i: int, o: wp.vec3, c: wp.vec3, n: wp.vec3,
-             thickness: float, mu: float):
-    """Push vertex i out to `thickness` above the body plane (point c, outward normal n; body
-    frame, `o` the garment's offset) with position-based Coulomb friction: the tangential motion of
-    this substep is cancelled up to `mu` × the push-out depth."""
+@wp.kernel
+def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
+                 closing: wp.array[int], near: wp.array[int], plane_p: wp.array[wp.vec3],
+                 plane_n: wp.array[wp.vec3], offset: wp.array[wp.vec3], friction: wp.array[float],
+                 body: wp.uint64, sewing_body: wp.uint64, through_arms: wp.array[int], sewn: wp.array[int],
+                 exact: int, thickness: float, radius: float):
+    """Push vertices out to `thickness` above the body with position-based Coulomb friction: the
+    tangential motion of this substep is cancelled up to `friction` × the push-out depth. The body
+    is the tangent plane from body_planes, except with `exact` and while a garment's stitches close
+    (its panels then sweep several centimetres a frame around shoulders and hips): then every
+    substep asks the BVH; then vertices marked `through_arms` ask `sewing_body` (the body less the
+    parts they may pass through while being sewn)."""
+    i = wp.tid()
+    g = vgar[i]
+    if active[g] == 0:
+        return
+    o = offset[g]
     p = x[i] - o
+    n = plane_n[i]
+    c = plane_p[i]
+    if closing[g] != 0 or exact != 0:
+        mesh = body
+        if closing[g] != 0 and through_arms[i] != 0:
+            mesh = sewing_body
+        q = wp.mesh_query_point_sign_normal(mesh, p, radius)
+        if not q.result:
+            return
+        c = wp.mesh_eval_position(mesh, q.face, q.u, q.v)
+        n = outward_normal(mesh, q.face, q.u, q.v, q.sign, p)
+    elif near[i] == 0:
+        return
     sd = wp.dot(p - c, n)
     if sd >= thickness:
         return
@@ -363,49 +374,17 @@ def push_out(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], i: int, o: wp.vec3
     moved = pn - (x_prev[i] - o)
     tangential = moved - n * wp.dot(moved, n)
     lt = wp.length(tangential)
+    mu = friction[g]
+    if sewn[i] != 0:
+        # no friction on sewn vertices: it would cancel the stitch's own pull along the skin and
+        # hold a seam that is pressed onto the body (a snug waistband) open
+        mu = 0.0
     if lt > 0.0:
         if lt <= mu * depth:
             pn = pn - tangential
         else:
             pn = pn - tangential * (mu * depth / lt)
     push_without_kick(x, x_prev, i, pn + o, n, 1.0)
-
-
-@wp.kernel
-def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
-                 closing: wp.array[int], near: wp.array[int], plane_p: wp.array[wp.vec3],
-                 plane_n: wp.array[wp.vec3], crevice: wp.array[int], offset: wp.array[wp.vec3], friction: wp.array[float],
-                 body: wp.uint64, sewing_body: wp.uint64, through_arms: wp.array[int], sewn: wp.array[int],
-                 exact: int, thickness: float, radius: float):
-    """Keep vertices `thickness` above the body (push_out). The body is the tangent plane from
-    body_planes, except with `exact`, for sewn vertices and vertices in a crevice, and while a
-    garment's stitches close (its panels then sweep several centimetres a frame around shoulders
-    and hips): then every substep asks the BVH. Sewn vertices always do: a seam junction pulled
-    into a crevice (a crotch between the thighs) swung from one thigh's plane to the other's every
-    other frame and never settled. While sewing, vertices marked `through_arms` ask `sewing_body`
-    (the body less the parts they may pass through while being sewn)."""
-    i = wp.tid()
-    g = vgar[i]
-    if active[g] == 0:
-        return
-    o = offset[g]
-    mu = friction[g]
-    if sewn[i] != 0:
-        # no friction on sewn vertices: it would cancel the stitch's own pull along the skin and
-        # hold a seam that is pressed onto the body (a snug waistband) open
-        mu = 0.0
-    if closing[g] != 0 or exact != 0 or sewn[i] != 0 or crevice[i] > 0:
-        mesh = body
-        if closing[g] != 0 and through_arms[i] != 0:
-            mesh = sewing_body
-        p = x[i] - o
-        q = wp.mesh_query_point_sign_normal(mesh, p, radius)
-        if q.result:
-            push_out(x, x_prev, i, o, wp.mesh_eval_position(mesh, q.face, q.u, q.v),
-                     outward_normal(mesh, q.face, q.u, q.v, q.sign, p), thickness, mu)
-        return
-    if near[i] != 0:
-        push_out(x, x_prev, i, o, plane_p[i], plane_n[i], thickness, mu)
 
 
 @wp.kernel

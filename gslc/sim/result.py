@@ -52,7 +52,6 @@ class SimConfig:
     stitch_via_reach: float = 10.0  # cm
     body_query_radius: float = 2.0  # cm: how deep inside the body a vertex is still found
     body_planes: bool = True  # substeps collide with per-frame tangent planes (False: a BVH query each)
-    crevice_frames: int = 60  # a vertex whose plane turned > 60° in a frame asks the BVH each substep this long
     frame_margin: float = 1.0  # cm a vertex may move in a frame: reach of the once-a-frame broad phases
     self_thickness: float = 0.3  # cm between cloth layers
     self_collision: bool = True

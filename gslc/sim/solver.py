@@ -104,7 +104,6 @@ class BatchSolver:
         self.near = wp.zeros(len(x), dtype=int, device=d)
         self.plane_p = wp.zeros(len(x), dtype=wp.vec3, device=d)
         self.plane_n = wp.zeros(len(x), dtype=wp.vec3, device=d)
-        self.crevice = wp.zeros(len(x), dtype=int, device=d)
         self.inv_mass = _wp(np.concatenate([c.inv_mass for c in cloths]), float, d)
         self.vgar = _wp(vgar, int, d)
         self.target_y = _wp(x[:, 1], float, d)
@@ -170,7 +169,7 @@ class BatchSolver:
         # broad phases, once per frame, with room for a frame's motion
         wp.launch(K.body_planes, n, [self.x, self.vgar, self.active, self.offset, self.body.id,
                                      cfg.body_query_radius + cfg.frame_margin, self.near, self.plane_p,
-                                     self.plane_n, self.crevice, cfg.crevice_frames], device=d)
+                                     self.plane_n], device=d)
         if cfg.self_collision:
             wp.launch(K.collect_self_candidates, n,
                       [self.x, self.cloth_mesh.id, self.tri, self.vgar, self.active, self.closing, self.partner_offsets,
@@ -180,7 +179,7 @@ class BatchSolver:
             wp.launch(K.stitch_vias, len(self.con_rest),
                       [self.con_ij, self.con_kind, self.x, self.inv_mass, self.vgar, self.active, self.closing,
                        self.offset, self.body.id, self.sewing_body.id, self.through_arms, cfg.stitch_via_reach,
-                       cfg.body_thickness, cfg.stitch_tolerance, self.via, self.via_on], device=d)
+                       cfg.body_thickness, self.via, self.via_on], device=d)
         for _ in range(cfg.substeps):
             wp.launch(K.integrate, n, [self.x, self.x_prev, self.v, self.inv_mass, self.vgar, self.active,
                                        self.gravity_on, gravity, dt], device=d)
@@ -200,7 +199,7 @@ class BatchSolver:
                                               cfg.self_thickness, self.dx], device=d)
                 wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, 1.0 - cfg.self_friction], device=d)
             wp.launch(K.body_contact, n, [self.x, self.x_prev, self.vgar, self.active, self.closing, self.near,
-                                          self.plane_p, self.plane_n, self.crevice, self.offset, self.friction, self.body.id,
+                                          self.plane_p, self.plane_n, self.offset, self.friction, self.body.id,
                                           self.sewing_body.id, self.through_arms, self.sewn, 0 if cfg.body_planes else 1, cfg.body_thickness, cfg.body_query_radius],
                       device=d)
             wp.launch(K.update_velocity, n, [self.x, self.x_prev, self.v, self.vgar, self.active, self.closing,
