@@ -29,6 +29,15 @@ def integrate(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], v: wp.array[wp.ve
     x[i] = x[i] + vi * dt
 
 
+@wp.func
+def at_most(v: wp.vec3, max_length: float):
+    """v, shortened to `max_length` if it is longer."""
+    length = wp.length(v)
+    if length > max_length:
+        return v * (max_length / length)
+    return v
+
+
 @wp.kernel
 def solve_distance(start: int, ij: wp.array[wp.vec2i], rest: wp.array[float], kind: wp.array[int],
                    lam: wp.array[float], x: wp.array[wp.vec3], inv_mass: wp.array[float], vgar: wp.array[int],
@@ -57,12 +66,8 @@ def solve_distance(start: int, ij: wp.array[wp.vec2i], rest: wp.array[float], ki
         di = via[k] - x[i]
         dj = via[k] - x[j]
         if closing[g] != 0:
-            li = wp.length(di)
-            lj = wp.length(dj)
-            if li > max_step:
-                di = di * (max_step / li)
-            if lj > max_step:
-                dj = dj * (max_step / lj)
+            di = at_most(di, max_step)
+            dj = at_most(dj, max_step)
         x[i] = x[i] + di
         x[j] = x[j] + dj
         return
