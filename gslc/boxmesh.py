@@ -27,6 +27,8 @@ class BoxMesh:
     seam_pairs: np.ndarray  # (K, 2) int64: vertices to sew (unmerged); empty when merged
     panel_names: tuple[str, ...]
     labels: tuple[str, ...] = ()
+    # each panel's label ("" for none): GarmentCode's body / leg / arm, the body part it dresses
+    panel_labels: tuple[str, ...] = ()
     merged: bool = True
     resolution: float = 1.0  # target edge length, cm
     boundary: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))  # (V,) on a panel outline

@@ -412,8 +412,9 @@ def test_sidecar_round_trip():
         for f in ("vertices", "faces", "face_rest", "uv", "vertex_panel", "face_panel", "vertex_label",
                   "seam_pairs", "boundary"):
             assert np.array_equal(getattr(back, f), getattr(mesh, f)), f
-        assert (back.panel_names, back.labels, back.merged, back.resolution) == \
-            (mesh.panel_names, mesh.labels, mesh.merged, mesh.resolution)
+        assert (back.panel_names, back.labels, back.panel_labels, back.merged, back.resolution) == \
+            (mesh.panel_names, mesh.labels, mesh.panel_labels, mesh.merged, mesh.resolution)
+        assert mesh.panel_labels == tuple(p.label or "" for p in g.panels) and "" not in mesh.panel_labels
 
 
 def test_cli_writes_mesh_files(tmp_path, capsys):

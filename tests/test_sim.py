@@ -253,6 +253,9 @@ def test_mannequin_arms_are_parts():
 def test_only_sleeves_collide_with_arms_while_sewing():
     c = build_cloth(replace(tube(), panel_names=("left_sleeve_f", "back")))
     assert (c.through_arms == (c.panel == 1)).all()
+    # a panel label says it first: a trouser cuff labelled `leg` is no sleeve; an `arm` panel is one
+    c = build_cloth(replace(tube(), panel_names=("pant_l_cuff_f", "back"), panel_labels=("leg", "arm")))
+    assert (c.through_arms == (c.panel == 0)).all()
 
 
 @pytest.fixture(scope="module")

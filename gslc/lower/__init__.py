@@ -135,7 +135,7 @@ def lower(garment: Garment, resolution: float = 1.0, merge: bool = True,
         raise LoweringError(diags)
 
     common = dict(panel_names=tuple(p.name for p in garment.panels), labels=tuple(labels),
-                  resolution=float(resolution))
+                  panel_labels=tuple(p.label or "" for p in garment.panels), resolution=float(resolution))
     if not merge:
         seam = np.unique(np.sort(pairs, axis=1), axis=0) if len(pairs) else pairs
         seam = seam[seam[:, 0] != seam[:, 1]].astype(np.int64)

@@ -59,7 +59,7 @@ def npz_bytes(mesh: BoxMesh, **info: str) -> bytes:
         vertex_panel=mesh.vertex_panel, face_panel=mesh.face_panel, vertex_label=mesh.vertex_label,
         seam_pairs=mesh.seam_pairs, boundary=mesh.boundary,
         panel_names=np.array(mesh.panel_names, dtype=str), labels=np.array(mesh.labels, dtype=str),
-        merged=np.array(mesh.merged), resolution=np.array(mesh.resolution),
+        panel_labels=np.array(mesh.panel_labels, dtype=str), merged=np.array(mesh.merged), resolution=np.array(mesh.resolution),
         **{k: np.array(str(v)) for k, v in info.items()})
     buf = io.BytesIO()
     np.savez(buf, **arrays)  # uncompressed: deflate took 40 ms of a ~60 ms `gslc lower`
@@ -77,5 +77,6 @@ def read_npz(path) -> BoxMesh:
             vertices=z["vertices"], faces=z["faces"], face_rest=z["face_rest"], uv=z["uv"],
             vertex_panel=z["vertex_panel"], face_panel=z["face_panel"], vertex_label=z["vertex_label"],
             seam_pairs=z["seam_pairs"].reshape(-1, 2), panel_names=tuple(z["panel_names"].tolist()),
-            labels=tuple(z["labels"].tolist()), merged=bool(z["merged"]),
+            labels=tuple(z["labels"].tolist()),
+            panel_labels=tuple(z["panel_labels"].tolist()) if "panel_labels" in z else (), merged=bool(z["merged"]),
             resolution=float(z["resolution"]), boundary=z["boundary"])

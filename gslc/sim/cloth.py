@@ -39,6 +39,7 @@ class Cloth:
     panel: np.ndarray  # (V,) panel index
     area: float  # cm², from the 2D pattern
     through_arms: np.ndarray  # (V,) bool: not on a sleeve or cuff panel (passes through the arms while sewing)
+    panel_labels: tuple[str, ...] = ()  # BoxMesh.panel_labels
 
     @property
     def n_vertices(self) -> int:
@@ -219,14 +220,17 @@ def build_cloth(mesh: BoxMesh, attachment_labels: tuple[str, ...] = (), density:
     return Cloth(positions, faces, inv_mass, edges, edge_rest, ij[order], rest[order], kind[order], offsets,
                  seam, partner_offsets, partners, attached, np.asarray(mesh.uv, dtype=np.float64),
                  np.asarray(mesh.vertex_panel, dtype=np.int64), float(tri_area.sum()),
-                 _through_arms(mesh))
+                 _through_arms(mesh), tuple(mesh.panel_labels))
 
 
 ARM_PANEL_WORDS = ("sleeve", "cuff")  # panels that wrap an arm (GarmentCode's names: left_sleeve_f, sl_left_cuff_b)
 
 
 def _through_arms(mesh: BoxMesh) -> np.ndarray:
-    """Vertices of panels that do not wrap an arm: a torso panel placed flat in front of the body
-    reaches past the A-pose arms, and its side seams must close between arm and torso."""
-    arm_panel = np.array([any(w in name.lower() for w in ARM_PANEL_WORDS) for name in mesh.panel_names] + [False])
+    """Vertices of panels that do not wrap an arm (one labelled `arm`, or without a label, one
+    named like a sleeve or cuff): a torso panel placed flat in front of the body reaches past the
+    A-pose arms, and its side seams must close between arm and torso."""
+    labels = mesh.panel_labels or ("",) * len(mesh.panel_names)
+    arm_panel = np.array([label == "arm" or (not label and any(w in name.lower() for w in ARM_PANEL_WORDS))
+                          for name, label in zip(mesh.panel_names, labels)] + [False])
     return ~arm_panel[np.asarray(mesh.vertex_panel, dtype=np.int64)]
