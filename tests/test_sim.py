@@ -295,6 +295,25 @@ def test_shirt_stays_on_the_torso(skirt_and_shirt):
     assert skirt_and_shirt[1].success, skirt_and_shirt[1]
 
 
+def test_armpit_cloth_settles(mean_all, shared_dir):
+    # rand_EU879KHOEO (a top): front-panel cloth in the armpit, between arm and torso. Against
+    # once-a-frame tangent planes it cycled through the same 4 positions every 4 frames, its
+    # closest body point jumping between arm and torso, for all 2,400 frames (static_equilibrium);
+    # vertices whose plane turns by more than 60° in a frame now ask the BVH every substep for
+    # 60 frames, and it settles by frame ~320
+    from gslc.codec.garmentcode import encode
+    from gslc.lower import lower
+
+    spec = json.loads(next(shared_dir.glob("sampled/*/rand_EU879KHOEO_specification.json")).read_text())
+    g = encode(spec)[0]
+    r = drape(lower(g, resolution=RES, merge=False), mean_all, CFG, "cpu", "top", max_frames=600)
+    check_drape(r)
+    assert r.success and r.static, r
+    off = drape(lower(g, resolution=RES, merge=False), mean_all, replace(CFG, crevice_turn_deg=180.0), "cpu", "top",
+                max_frames=r.frames + 100)
+    assert not off.static, off  # without it: still moving 100 frames later
+
+
 def test_batch_matches_single_garments(mean_all, skirt_and_shirt):
     both = drape_many([lowered(SKIRT), lowered(SHIRT)], mean_all, CFG, "cpu", ["skirt", "shirt"], batch_size=2,
                       max_frames=FRAMES)

@@ -288,23 +288,35 @@ def outward_normal(mesh: wp.uint64, face: int, u: float, v: float, sign: float, 
 @wp.kernel
 def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int], offset: wp.array[wp.vec3],
                 body: wp.uint64, reach: float, near: wp.array[int], plane_p: wp.array[wp.vec3],
-                plane_n: wp.array[wp.vec3]):
+                plane_n: wp.array[wp.vec3], crevice: wp.array[int], crevice_turn: float, crevice_frames: int):
     """Broad phase, once per frame: the body's tangent plane under each vertex within `reach` of it
     (closest point on the body mesh, outward normal from the angle-weighted inside/outside test).
     The substeps collide against these planes: over the centimetre a vertex moves in a frame the
-    body is nearly flat, and the BVH query is paid once per frame instead of once per substep."""
+    body is nearly flat, and the BVH query is paid once per frame instead of once per substep.
+
+    In a crevice (an armpit, a crotch) the closest point jumps between the facing surfaces from
+    one frame to the next, and a vertex pushed out of one plane into the other surface cycles
+    between them for ever (armpit cloth of rand_EU879KHOEO: the same 4 positions every 4 frames).
+    So a vertex whose plane turned by more than `crevice_turn` (cosine) since the last frame asks
+    the BVH every substep for the next `crevice_frames` frames (body_contact)."""
     i = wp.tid()
     g = vgar[i]
+    was_near = near[i]
     near[i] = 0
+    if crevice[i] > 0:
+        crevice[i] = crevice[i] - 1
     if active[g] == 0:
         return
     p = x[i] - offset[g]
     q = wp.mesh_query_point_sign_normal(body, p, reach)
     if not q.result:
         return
+    n = outward_normal(body, q.face, q.u, q.v, q.sign, p)
+    if was_near != 0 and wp.dot(n, plane_n[i]) < crevice_turn:
+        crevice[i] = crevice_frames
     near[i] = 1
     plane_p[i] = wp.mesh_eval_position(body, q.face, q.u, q.v)
-    plane_n[i] = outward_normal(body, q.face, q.u, q.v, q.sign, p)
+    plane_n[i] = n
 
 
 @wp.kernel
@@ -340,37 +352,12 @@ def stitch_vias(ij: wp.array[wp.vec2i], kind: wp.array[int], x: wp.array[wp.vec3
     via_on[k] = 1
 
 
-@wp.kernel
-def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
-                 closing: wp.array[int], near: wp.array[int], plane_p: wp.array[wp.vec3],
-                 plane_n: wp.array[wp.vec3], offset: wp.array[wp.vec3], friction: wp.array[float],
-                 body: wp.uint64, sewing_body: wp.uint64, through_arms: wp.array[int], sewn: wp.array[int],
-                 exact: int, thickness: float, radius: float):
-    """Push vertices out to `thickness` above the body with position-based Coulomb friction: the
-    tangential motion of this substep is cancelled up to `friction` × the push-out depth. The body
-    is the tangent plane from body_planes, except with `exact` and while a garment's stitches close
-    (its panels then sweep several centimetres a frame around shoulders and hips): then every
-    substep asks the BVH; then vertices marked `through_arms` ask `sewing_body` (the body less the
-    parts they may pass through while being sewn)."""
-    i = wp.tid()
-    g = vgar[i]
-    if active[g] == 0:
-        return
-    o = offset[g]
+@wp.func
+def push_out_of_plane(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], i: int, o: wp.vec3, c: wp.vec3,
+                      n: wp.vec3, mu: float, thickness: float):
+    """Push vertex i (at x[i] - o in the body's frame) to `thickness` in front of the plane (c, n)
+    with position-based Coulomb friction `mu`."""
     p = x[i] - o
-    n = plane_n[i]
-    c = plane_p[i]
-    if closing[g] != 0 or exact != 0:
-        mesh = body
-        if closing[g] != 0 and through_arms[i] != 0:
-            mesh = sewing_body
-        q = wp.mesh_query_point_sign_normal(mesh, p, radius)
-        if not q.result:
-            return
-        c = wp.mesh_eval_position(mesh, q.face, q.u, q.v)
-        n = outward_normal(mesh, q.face, q.u, q.v, q.sign, p)
-    elif near[i] == 0:
-        return
     sd = wp.dot(p - c, n)
     if sd >= thickness:
         return
@@ -379,17 +366,47 @@ def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array
     moved = pn - (x_prev[i] - o)
     tangential = moved - n * wp.dot(moved, n)
     lt = wp.length(tangential)
-    mu = friction[g]
-    if sewn[i] != 0:
-        # no friction on sewn vertices: it would cancel the stitch's own pull along the skin and
-        # hold a seam that is pressed onto the body (a snug waistband) open
-        mu = 0.0
     if lt > 0.0:
         if lt <= mu * depth:
             pn = pn - tangential
         else:
             pn = pn - tangential * (mu * depth / lt)
     push_without_kick(x, x_prev, i, pn + o, n, 1.0)
+
+
+@wp.kernel
+def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
+                 closing: wp.array[int], near: wp.array[int], plane_p: wp.array[wp.vec3],
+                 plane_n: wp.array[wp.vec3], crevice: wp.array[int], offset: wp.array[wp.vec3],
+                 friction: wp.array[float], body: wp.uint64, sewing_body: wp.uint64, through_arms: wp.array[int],
+                 sewn: wp.array[int], exact: int, thickness: float, radius: float):
+    """Push vertices out to `thickness` above the body with position-based Coulomb friction: the
+    tangential motion of this substep is cancelled up to `friction` × the push-out depth. The body
+    is the tangent plane from body_planes, except with `exact`, in a crevice, and while a garment's
+    stitches close (its panels then sweep several centimetres a frame around shoulders and hips):
+    then every substep asks the BVH; while sewing, vertices marked `through_arms` ask
+    `sewing_body` (the body less the parts they may pass through while being sewn)."""
+    i = wp.tid()
+    g = vgar[i]
+    if active[g] == 0:
+        return
+    o = offset[g]
+    # no friction on sewn vertices: it would cancel the stitch's own pull along the skin and hold
+    # a seam that is pressed onto the body (a snug waistband) open
+    mu = wp.where(sewn[i] != 0, 0.0, friction[g])
+    if closing[g] != 0 or exact != 0 or crevice[i] != 0:
+        mesh = body
+        if closing[g] != 0 and through_arms[i] != 0:
+            mesh = sewing_body
+        p = x[i] - o
+        q = wp.mesh_query_point_sign_normal(mesh, p, radius)
+        if q.result:
+            push_out_of_plane(x, x_prev, i, o, wp.mesh_eval_position(mesh, q.face, q.u, q.v),
+                              outward_normal(mesh, q.face, q.u, q.v, q.sign, p), mu, thickness)
+        return
+    if near[i] == 0:
+        return
+    push_out_of_plane(x, x_prev, i, o, plane_p[i], plane_n[i], mu, thickness)
 
 
 @wp.kernel

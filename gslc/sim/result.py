@@ -52,6 +52,10 @@ class SimConfig:
     stitch_via_reach: float = 10.0  # cm
     body_query_radius: float = 2.0  # cm: how deep inside the body a vertex is still found
     body_planes: bool = True  # substeps collide with per-frame tangent planes (False: a BVH query each)
+    # a vertex whose plane turned by more than this in a frame is in a crevice (armpit, crotch)
+    # and collides with the exact body for the next crevice_frames (kernels.body_planes); 180: off
+    crevice_turn_deg: float = 60.0
+    crevice_frames: int = 60
     frame_margin: float = 1.0  # cm a vertex may move in a frame: reach of the once-a-frame broad phases
     self_thickness: float = 0.3  # cm between cloth layers
     self_collision: bool = True

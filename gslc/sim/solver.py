@@ -104,6 +104,7 @@ class BatchSolver:
         self.near = wp.zeros(len(x), dtype=int, device=d)
         self.plane_p = wp.zeros(len(x), dtype=wp.vec3, device=d)
         self.plane_n = wp.zeros(len(x), dtype=wp.vec3, device=d)
+        self.crevice = wp.zeros(len(x), dtype=int, device=d)  # frames left of exact contact (body_planes)
         self.inv_mass = _wp(np.concatenate([c.inv_mass for c in cloths]), float, d)
         self.vgar = _wp(vgar, int, d)
         self.target_y = _wp(x[:, 1], float, d)
@@ -169,7 +170,8 @@ class BatchSolver:
         # broad phases, once per frame, with room for a frame's motion
         wp.launch(K.body_planes, n, [self.x, self.vgar, self.active, self.offset, self.body.id,
                                      cfg.body_query_radius + cfg.frame_margin, self.near, self.plane_p,
-                                     self.plane_n], device=d)
+                                     self.plane_n, self.crevice, math.cos(math.radians(cfg.crevice_turn_deg)),
+                                     cfg.crevice_frames], device=d)
         if cfg.self_collision:
             wp.launch(K.collect_self_candidates, n,
                       [self.x, self.cloth_mesh.id, self.tri, self.vgar, self.active, self.closing, self.partner_offsets,
@@ -199,8 +201,10 @@ class BatchSolver:
                                               cfg.self_thickness, self.dx], device=d)
                 wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, 1.0 - cfg.self_friction], device=d)
             wp.launch(K.body_contact, n, [self.x, self.x_prev, self.vgar, self.active, self.closing, self.near,
-                                          self.plane_p, self.plane_n, self.offset, self.friction, self.body.id,
-                                          self.sewing_body.id, self.through_arms, self.sewn, 0 if cfg.body_planes else 1, cfg.body_thickness, cfg.body_query_radius],
+                                          self.plane_p, self.plane_n, self.crevice, self.offset,
+                                          self.friction, self.body.id, self.sewing_body.id, self.through_arms,
+                                          self.sewn, 0 if cfg.body_planes else 1, cfg.body_thickness,
+                                          cfg.body_query_radius],
                       device=d)
             wp.launch(K.update_velocity, n, [self.x, self.x_prev, self.v, self.vgar, self.active, self.closing,
                                              damping, math.exp(-cfg.closing_damping * dt), cfg.drag, cfg.max_speed, dt],
