@@ -1,8 +1,9 @@
 """The PatternGSL paper's editing experiment on shared garments: for garments with sleeves,
 four edits — panel scaling (0.8×, 1.2×), curve adjustment (sleeve Bézier/arc curvature ×1.5),
 component removal (sleeves and cuffs), sleeve spread (+10 cm) — each edited pattern linted and
-lowered to a box mesh at 1 cm; with --sim also draped on the built-in mannequin (CPU, lowered at
-3 cm, at most 1200 frames). Prints a table.
+lowered to a box mesh at 1 cm; with --sim also draped on GarmentCode's mean_all (the body the
+garments were made for, with its segmentation; CPU, lowered at 3 cm, at most 1200 frames). Prints
+a table.
 
     python bench/edit.py [GARMENTS=12] [--sim]
 """
@@ -11,7 +12,7 @@ from __future__ import annotations
 import sys
 import time
 
-from _data import machine, specs
+from _data import SHARED, machine, specs
 
 from gslc.codec.garmentcode import encode
 from gslc.document import print_gsl
@@ -39,9 +40,12 @@ def main(n: int = 12, sim: bool = False):
         if sum("sleeve" in p.name for p in g.panels) >= 2:
             garments.append((name, g))
     garments = garments[:n]
-    drape = None
+    drape = body = None
     if sim:
         from gslc.sim import drape as drape  # noqa: F811 (optional stage)
+        from gslc.sim import load_body
+
+        body = load_body(SHARED / "bodies" / "mean_all.obj", segmentation=SHARED / "bodies" / "ggg_body_segmentation.json")
     print(f"{len(garments)} shared garments with sleeves × {len(EDITS)} edits; {machine()}")
     print("| edit | edited | lint clean | lowered | median vertices |" + (" draped |" if sim else ""))
     print("|---|---|---|---|---|" + ("---|" if sim else ""))
@@ -67,8 +71,8 @@ def main(n: int = 12, sim: bool = False):
                 continue
             lowered += 1
             verts.append(mesh.n_vertices)
-            if drape is not None:  # coarse and capped: a CPU-sized drape on the built-in mannequin
-                r = drape(lower(g2, SIM_RESOLUTION, merge=False), max_frames=SIM_FRAMES, name=name)
+            if drape is not None:  # coarse and capped: a CPU-sized drape
+                r = drape(lower(g2, SIM_RESOLUTION, merge=False), body, max_frames=SIM_FRAMES, name=name)
                 draped += r.success
                 labels[r.label] = labels.get(r.label, 0) + 1
         med = sorted(verts)[len(verts) // 2] if verts else 0
