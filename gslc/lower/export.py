@@ -59,7 +59,8 @@ def npz_bytes(mesh: BoxMesh, **info: str) -> bytes:
         vertex_panel=mesh.vertex_panel, face_panel=mesh.face_panel, vertex_label=mesh.vertex_label,
         seam_pairs=mesh.seam_pairs, boundary=mesh.boundary,
         panel_names=np.array(mesh.panel_names, dtype=str), labels=np.array(mesh.labels, dtype=str),
-        panel_labels=np.array(mesh.panel_labels, dtype=str), merged=np.array(mesh.merged), resolution=np.array(mesh.resolution),
+        panel_labels=np.array(mesh.panel_labels, dtype=str), merged=np.array(mesh.merged),
+        resolution=np.array(mesh.resolution),
         **{k: np.array(str(v)) for k, v in info.items()})
     buf = io.BytesIO()
     np.savez(buf, **arrays)  # uncompressed: deflate took 40 ms of a ~60 ms `gslc lower`

@@ -39,7 +39,6 @@ class Cloth:
     panel: np.ndarray  # (V,) panel index
     area: float  # cm², from the 2D pattern
     through_arms: np.ndarray  # (V,) bool: not on a sleeve or cuff panel (passes through the arms while sewing)
-    panel_labels: tuple[str, ...] = ()  # BoxMesh.panel_labels
 
     @property
     def n_vertices(self) -> int:
@@ -220,7 +219,7 @@ def build_cloth(mesh: BoxMesh, attachment_labels: tuple[str, ...] = (), density:
     return Cloth(positions, faces, inv_mass, edges, edge_rest, ij[order], rest[order], kind[order], offsets,
                  seam, partner_offsets, partners, attached, np.asarray(mesh.uv, dtype=np.float64),
                  np.asarray(mesh.vertex_panel, dtype=np.int64), float(tri_area.sum()),
-                 _through_arms(mesh), tuple(mesh.panel_labels))
+                 _through_arms(mesh))
 
 
 ARM_PANEL_WORDS = ("sleeve", "cuff")  # panels that wrap an arm (GarmentCode's names: left_sleeve_f, sl_left_cuff_b)
