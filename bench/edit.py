@@ -45,7 +45,8 @@ def main(n: int = 12, sim: bool = False):
         from gslc.sim import drape as drape  # noqa: F811 (optional stage)
         from gslc.sim import load_body
 
-        body = load_body(SHARED / "bodies" / "mean_all.obj", segmentation=SHARED / "bodies" / "ggg_body_segmentation.json")
+        bodies = SHARED / "bodies"
+        body = load_body(bodies / "mean_all.obj", segmentation=bodies / "ggg_body_segmentation.json")
     print(f"{len(garments)} shared garments with sleeves × {len(EDITS)} edits; {machine()}")
     print("| edit | edited | lint clean | lowered | median vertices |" + (" draped |" if sim else ""))
     print("|---|---|---|---|---|" + ("---|" if sim else ""))

@@ -305,12 +305,11 @@ def test_armpit_cloth_settles(mean_all, shared_dir):
     from gslc.lower import lower
 
     spec = json.loads(next(shared_dir.glob("sampled/*/rand_EU879KHOEO_specification.json")).read_text())
-    g = encode(spec)[0]
-    r = drape(lower(g, resolution=RES, merge=False), mean_all, CFG, "cpu", "top", max_frames=600)
+    mesh = lower(encode(spec)[0], resolution=RES, merge=False)
+    r = drape(mesh, mean_all, CFG, "cpu", "top", max_frames=600)
     check_drape(r)
     assert r.success and r.static, r
-    off = drape(lower(g, resolution=RES, merge=False), mean_all, replace(CFG, crevice_turn_deg=180.0), "cpu", "top",
-                max_frames=r.frames + 100)
+    off = drape(mesh, mean_all, replace(CFG, crevice_turn_deg=180.0), "cpu", "top", max_frames=r.frames + 100)
     assert not off.static, off  # without it: still moving 100 frames later
 
 

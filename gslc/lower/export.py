@@ -79,5 +79,5 @@ def read_npz(path) -> BoxMesh:
             vertex_panel=z["vertex_panel"], face_panel=z["face_panel"], vertex_label=z["vertex_label"],
             seam_pairs=z["seam_pairs"].reshape(-1, 2), panel_names=tuple(z["panel_names"].tolist()),
             labels=tuple(z["labels"].tolist()),
-            panel_labels=tuple(z["panel_labels"].tolist()) if "panel_labels" in z else (), merged=bool(z["merged"]),
-            resolution=float(z["resolution"]), boundary=z["boundary"])
+            panel_labels=tuple(z["panel_labels"].tolist()) if "panel_labels" in z else (),  # older sidecars
+            merged=bool(z["merged"]), resolution=float(z["resolution"]), boundary=z["boundary"])
