@@ -156,6 +156,37 @@ def test_rest_lengths_come_from_the_flat_pattern():
     assert (c.con_rest[c.con_kind == STITCH] == 0).all() and c.attached.sum() == 2 * 31
 
 
+def test_cloth_within_two_edges_across_a_seam_never_collides():
+    # where a seam folds, the first row of cloth on one side rests on the second row of the other;
+    # repelled, it pushed it every substep and the fold never settled
+    from gslc.unionfind import components
+
+    m = tube(res=4.0)
+    c = build_cloth(m, ("lower_interface",))
+    node = components(m.n_vertices, c.seam_pairs)  # closed seams: a sewn pair is one point
+    nbrs = {}
+    for i, j in node[c.edges]:
+        nbrs.setdefault(i, set()).add(j)
+        nbrs.setdefault(j, set()).add(i)
+
+    def hops(src):  # breadth-first edge distance from src across closed seams
+        dist, ring = {src: 0}, [src]
+        for h in (1, 2, 3):
+            ring = [j for i in ring for j in nbrs[i] if j not in dist]
+            dist.update((j, h) for j in ring)
+        return dist
+
+    checked = 0
+    for i in np.unique(c.seam_pairs[:, 0]):
+        d = hops(node[i])
+        excluded = set(c.partners[c.partner_offsets[i]:c.partner_offsets[i + 1]].tolist())
+        other = np.where(m.vertex_panel != m.vertex_panel[i])[0]
+        assert {j for j in other if d.get(node[j], 9) <= 2} <= excluded
+        assert all(d.get(node[j], 9) <= 3 for j in other if j in excluded)
+        checked += 1
+    assert checked > 10
+
+
 # ---------------------------------------------------------------- drapes
 
 def test_tube_closes_around_a_box_and_stays_out_of_it():
@@ -182,20 +213,30 @@ def test_a_stitch_across_a_limb_closes_on_the_surface_above_its_midpoint():
     arm = wp.Mesh(points=wp.array(np.asarray(m.vertices) + [0.0, 100.0, 0.0], dtype=wp.vec3, device="cpu"),
                   indices=wp.array(np.asarray(m.faces, dtype=np.int32).ravel(), dtype=int, device="cpu"))
     x = np.array([[0.0, 103.0, 2.95], [0.0, 103.0, -2.95],  # either side of the arm, 1 cm below its top
-                  [5.0, 110.0, 2.0], [5.0, 110.0, -2.0]])  # above the arm
-    ij = np.array([[0, 1], [2, 3]], np.int32)
-    via = wp.zeros(2, dtype=wp.vec3, device="cpu")
-    via_on = wp.zeros(2, dtype=int, device="cpu")
-    one = wp.array(np.ones(1, np.int32), dtype=int, device="cpu")
-    zeros = wp.array(np.zeros(4, np.int32), dtype=int, device="cpu")
-    wp.launch(K.stitch_vias, 2, [wp.array(ij, dtype=wp.vec2i, device="cpu"),
-                                 wp.array(np.full(2, STITCH, np.int32), dtype=int, device="cpu"),
-                                 wp.array(x, dtype=wp.vec3, device="cpu"), wp.array(np.ones(4), dtype=float, device="cpu"),
-                                 zeros, one, wp.array(np.zeros(1, np.int32), dtype=int, device="cpu"),
-                                 wp.zeros(1, dtype=wp.vec3, device="cpu"), arm.id, arm.id, zeros,
-                                 CFG.stitch_via_reach, CFG.body_thickness, via, via_on], device="cpu")
-    assert via_on.numpy().tolist() == [1, 0]
+                  [5.0, 110.0, 2.0], [5.0, 110.0, -2.0],  # above the arm
+                  [-5.0, 103.85, 0.0], [-5.0, 103.85, 0.0]])  # a closed pair 0.15 cm inside the arm's top
+    ij = np.array([[0, 1], [2, 3], [4, 5]], np.int32)
+    via = wp.zeros(3, dtype=wp.vec3, device="cpu")
+    zeros = wp.array(np.zeros(6, np.int32), dtype=int, device="cpu")
+
+    def vias(closing):
+        via_on = wp.zeros(3, dtype=int, device="cpu")
+        wp.launch(K.stitch_vias, 3, [wp.array(ij, dtype=wp.vec2i, device="cpu"),
+                                     wp.array(np.full(3, STITCH, np.int32), dtype=int, device="cpu"),
+                                     wp.array(x, dtype=wp.vec3, device="cpu"), wp.array(np.ones(6), dtype=float, device="cpu"),
+                                     zeros, wp.array(np.ones(1, np.int32), dtype=int, device="cpu"),
+                                     wp.array(np.array([closing], np.int32), dtype=int, device="cpu"),
+                                     wp.zeros(1, dtype=wp.vec3, device="cpu"), arm.id, arm.id, zeros,
+                                     CFG.stitch_via_reach, CFG.body_thickness, via, via_on], device="cpu")
+        return via_on.numpy().tolist()
+
+    assert vias(closing=1) == [1, 0, 1]
     # (the top of the 96-sided cylinder: within half a facet, 0.13 cm)
+    np.testing.assert_allclose(via.numpy()[0], [0.0, 104.0 + CFG.body_thickness, 0.0], atol=0.13)
+    # once sewn, a pair less than the thickness inside is left to the body contact: its target
+    # flipped on and off every frame (shirt_mean's armpit seam, 0.35 cm back and forth for 2,400
+    # frames); a deeper one is still dragged out
+    assert vias(closing=0) == [1, 0, 0]
     np.testing.assert_allclose(via.numpy()[0], [0.0, 104.0 + CFG.body_thickness, 0.0], atol=0.13)
 
 
@@ -300,17 +341,35 @@ def test_armpit_cloth_settles(mean_all, shared_dir):
     # once-a-frame tangent planes it cycled through the same 4 positions every 4 frames, its
     # closest body point jumping between arm and torso, for all 2,400 frames (static_equilibrium);
     # vertices whose plane turns by more than 60° in a frame now ask the BVH every substep for
-    # 60 frames, and it settles by frame ~320
+    # 60 frames, and it settles by frame ~320 (the reversal rule of the next test alone settles
+    # it too, by frame ~520; with neither it never does)
+    settles_only_with(shared_spec(shared_dir, "rand_EU879KHOEO"), mean_all, crevice_turn_deg=180.0, reversal_cm=0.0)
+
+
+def test_cloth_swinging_between_two_planes_settles(mean_all, shared_dir):
+    # rand_8SWXQWLQB8 (trousers): the sewn crotch junction in the cleft between the buttocks moved
+    # 0.2 cm sideways and back every frame between two tangent planes a few degrees apart, which
+    # the 60° crevice rule does not catch; a vertex near the body whose motion reverses from one
+    # frame to the next now gets the exact contact too, and it settles by frame ~120
+    settles_only_with(shared_spec(shared_dir, "rand_8SWXQWLQB8"), mean_all, reversal_cm=0.0)
+
+
+def shared_spec(shared_dir, name) -> BoxMesh:
     from gslc.codec.garmentcode import encode
     from gslc.lower import lower
 
-    spec = json.loads(next(shared_dir.glob("sampled/*/rand_EU879KHOEO_specification.json")).read_text())
-    mesh = lower(encode(spec)[0], resolution=RES, merge=False)
-    r = drape(mesh, mean_all, CFG, "cpu", "top", max_frames=600)
+    spec = json.loads(next(shared_dir.glob(f"sampled/*/{name}_specification.json")).read_text())
+    return lower(encode(spec)[0], resolution=RES, merge=False)
+
+
+def settles_only_with(mesh, body, **rule_off):
+    """The garment drapes successfully and is static within 600 frames, and with the rule
+    turned off (`rule_off`, SimConfig fields) is still moving 100 frames later."""
+    r = drape(mesh, body, CFG, "cpu", "garment", max_frames=600)
     check_drape(r)
     assert r.success and r.static, r
-    off = drape(mesh, mean_all, replace(CFG, crevice_turn_deg=180.0), "cpu", "top", max_frames=r.frames + 100)
-    assert not off.static, off  # without it: still moving 100 frames later
+    off = drape(mesh, body, replace(CFG, **rule_off), "cpu", "garment", max_frames=r.frames + 100)
+    assert not off.static, off
 
 
 def test_batch_matches_single_garments(mean_all, skirt_and_shirt):

@@ -133,14 +133,20 @@ def _compose(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
 
 
 def _seam_neighbourhood(seam: np.ndarray, edges: np.ndarray, nv: int) -> tuple[np.ndarray, np.ndarray]:
-    """CSR lists of the vertices whose triangles never collide with vertex i: its seam partners
-    P(i), their mesh neighbours N(P(i)) and the partners of its neighbours P(N(i)). Across a
-    closed seam those triangles touch i by construction; repelling them would wedge the seam open."""
+    """CSR lists of the vertices whose triangles never collide with vertex i: the vertices within
+    two mesh edges of i across a seam, R(i) ∪ N(R(i)) ∪ R(N(i)) with R = P ∪ N∘P ∪ P∘N (P: seam
+    partners, N: mesh neighbours). Across a closed seam those triangles touch i by construction;
+    repelling them would wedge the seam open. One edge was not enough: where a seam folds, the
+    first row of cloth on one side rests on the second row of the other and pushes it every
+    substep (seen on shirt_mean's centre-front seam, swaying 1 cm sideways to frame 2,400; the
+    tiered skirt rand_4D6RUPW2W5 swung to frame 2,400 and settles by 207 with two edges). The
+    same-panel filter likewise leaves out cloth within 3 mean edges (collect_self_candidates)."""
     if len(seam) == 0:
         return np.zeros(nv + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
     p = np.concatenate([seam, seam[:, ::-1]])
     a = np.concatenate([edges, edges[:, ::-1]])
-    rel = np.concatenate([p, _compose(p, a), _compose(a, p)])
+    rel = np.unique(np.concatenate([p, _compose(p, a), _compose(a, p)]), axis=0)
+    rel = np.concatenate([rel, _compose(rel, a), _compose(a, rel)])
     rel = np.unique(rel[rel[:, 0] != rel[:, 1]], axis=0)  # sorted by vertex, then neighbour
     return np.searchsorted(rel[:, 0], np.arange(nv + 1)).astype(np.int64), rel[:, 1].astype(np.int64)
 

@@ -288,7 +288,9 @@ def outward_normal(mesh: wp.uint64, face: int, u: float, v: float, sign: float, 
 @wp.kernel
 def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int], offset: wp.array[wp.vec3],
                 body: wp.uint64, reach: float, near: wp.array[int], plane_p: wp.array[wp.vec3],
-                plane_n: wp.array[wp.vec3], crevice: wp.array[int], crevice_turn: float, crevice_frames: int):
+                plane_n: wp.array[wp.vec3], crevice: wp.array[int], crevice_turn: float, crevice_frames: int,
+                last_x: wp.array[wp.vec3], last_move: wp.array[wp.vec3], reversal: float,
+                plane_hold: wp.array[int], hold_reach: float):
     """Broad phase, once per frame: the body's tangent plane under each vertex within `reach` of it
     (closest point on the body mesh, outward normal from the angle-weighted inside/outside test).
     The substeps collide against these planes: over the centimetre a vertex moves in a frame the
@@ -298,7 +300,16 @@ def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int]
     one frame to the next, and a vertex pushed out of one plane into the other surface cycles
     between them for ever (armpit cloth of rand_EU879KHOEO: the same 4 positions every 4 frames).
     So a vertex whose plane turned by more than `crevice_turn` (cosine) since the last frame asks
-    the BVH every substep for the next `crevice_frames` frames (body_contact)."""
+    the BVH every substep for the next `crevice_frames` frames (body_contact).
+
+    The planes of a vertex pulled against the body from two sides can also differ by only a few
+    degrees and still send it back and forth between two positions (a tight cuff under the
+    forearm, rand_4RWBI2STH9: 0.44 cm every other frame, 6° between the planes). So a vertex near
+    the body whose last frame's motion (more than `reversal` cm) went back the way the one before
+    came (cosine below -0.5) keeps its plane for the next `crevice_frames` frames, as long as it
+    stays within `hold_reach` of where the plane touches the body. (Not the exact contact: in
+    mean_all's armpits, where arm and torso overlap, the exact query's side flips within a frame
+    and threw held shoulder cloth 4.6 cm back and forth; successes took 150 → 460 frames.)"""
     i = wp.tid()
     g = vgar[i]
     was_near = near[i]
@@ -307,13 +318,28 @@ def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int]
         crevice[i] = crevice[i] - 1
     if active[g] == 0:
         return
+    moved = x[i] - last_x[i]
+    came = last_move[i]
+    last_x[i] = x[i]
+    last_move[i] = moved
     p = x[i] - offset[g]
+    if plane_hold[i] > 0:
+        plane_hold[i] = plane_hold[i] - 1
+        d = p - plane_p[i]
+        h = wp.dot(d, plane_n[i])
+        if was_near != 0 and h < reach and wp.length(d - plane_n[i] * h) < hold_reach:
+            near[i] = 1
+            return
+        plane_hold[i] = 0
     q = wp.mesh_query_point_sign_normal(body, p, reach)
     if not q.result:
         return
     n = outward_normal(body, q.face, q.u, q.v, q.sign, p)
     if was_near != 0 and wp.dot(n, plane_n[i]) < crevice_turn:
         crevice[i] = crevice_frames
+    lm = wp.length(moved)
+    if was_near != 0 and lm > reversal and wp.dot(moved, came) < -0.5 * lm * wp.length(came):
+        plane_hold[i] = crevice_frames
     near[i] = 1
     plane_p[i] = wp.mesh_eval_position(body, q.face, q.u, q.v)
     plane_n[i] = n
@@ -329,7 +355,11 @@ def stitch_vias(ij: wp.array[wp.vec2i], kind: wp.array[int], x: wp.array[wp.vec3
     sewn around a limb (a sleeve's front and back edges on either side of the arm) then closes over
     the limb's surface, as GarmentCode's seams welded at the midpoint and dragged out of the body
     do, instead of stalling on both sides of it. Pairs of panels that pass through the arms while
-    sewing ask the body less the arms then."""
+    sewing ask the body less the arms then.
+
+    Once the garment is sewn, a midpoint less than `thickness` inside is left to the body contact:
+    a target there flipped on (pair pulled 0.3 cm out) and off (fabric pulled it back in) every
+    frame, and a shirt's armpit seam swung 0.35 cm back and forth for 2,400 frames (shirt_mean)."""
     k = wp.tid()
     via_on[k] = 0
     if kind[k] != STITCH:
@@ -348,6 +378,8 @@ def stitch_vias(ij: wp.array[wp.vec2i], kind: wp.array[int], x: wp.array[wp.vec3
     if not q.result or q.sign >= 0.0:
         return
     c = wp.mesh_eval_position(mesh, q.face, q.u, q.v)
+    if closing[g] == 0 and wp.length(m - c) < thickness:
+        return
     via[k] = c + outward_normal(mesh, q.face, q.u, q.v, q.sign, m) * thickness + o
     via_on[k] = 1
 

@@ -56,6 +56,9 @@ class SimConfig:
     # and collides with the exact body for the next crevice_frames (kernels.body_planes); 180: off
     crevice_turn_deg: float = 60.0
     crevice_frames: int = 60
+    # a vertex near the body whose last frame's motion, longer than this, reversed the one before
+    # (a period-2 cycle between two nearly parallel planes) keeps its plane for crevice_frames; 0: off
+    reversal_cm: float = 0.1
     frame_margin: float = 1.0  # cm a vertex may move in a frame: reach of the once-a-frame broad phases
     self_thickness: float = 0.3  # cm between cloth layers
     self_collision: bool = True

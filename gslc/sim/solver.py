@@ -105,6 +105,9 @@ class BatchSolver:
         self.plane_p = wp.zeros(len(x), dtype=wp.vec3, device=d)
         self.plane_n = wp.zeros(len(x), dtype=wp.vec3, device=d)
         self.crevice = wp.zeros(len(x), dtype=int, device=d)  # frames left of exact contact (body_planes)
+        self.last_x = _wp(x, wp.vec3, d)  # where each vertex was, and how it moved, at the last body_planes
+        self.last_move = wp.zeros(len(x), dtype=wp.vec3, device=d)
+        self.plane_hold = wp.zeros(len(x), dtype=int, device=d)  # frames left of a kept plane (body_planes)
         self.inv_mass = _wp(np.concatenate([c.inv_mass for c in cloths]), float, d)
         self.vgar = _wp(vgar, int, d)
         self.target_y = _wp(x[:, 1], float, d)
@@ -171,7 +174,9 @@ class BatchSolver:
         wp.launch(K.body_planes, n, [self.x, self.vgar, self.active, self.offset, self.body.id,
                                      cfg.body_query_radius + cfg.frame_margin, self.near, self.plane_p,
                                      self.plane_n, self.crevice, math.cos(math.radians(cfg.crevice_turn_deg)),
-                                     cfg.crevice_frames], device=d)
+                                     cfg.crevice_frames, self.last_x, self.last_move,
+                                     cfg.reversal_cm if cfg.reversal_cm > 0 else math.inf, self.plane_hold,
+                                     cfg.frame_margin], device=d)
         if cfg.self_collision:
             wp.launch(K.collect_self_candidates, n,
                       [self.x, self.cloth_mesh.id, self.tri, self.vgar, self.active, self.closing, self.partner_offsets,
