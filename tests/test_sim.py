@@ -343,18 +343,18 @@ def test_armpit_cloth_settles(mean_all, shared_dir):
     # vertices whose plane turns by more than 60° in a frame now ask the BVH every substep for
     # 60 frames, and it settles by frame ~320 (the reversal rule of the next test alone settles
     # it too, by frame ~520; with neither it never does)
-    settles_only_with(shared_spec(shared_dir, "rand_EU879KHOEO"), mean_all, crevice_turn_deg=180.0, reversal_cm=0.0)
+    settles_only_with(lowered_shared(shared_dir, "rand_EU879KHOEO"), mean_all, crevice_turn_deg=180.0, reversal_cm=0.0)
 
 
 def test_cloth_swinging_between_two_planes_settles(mean_all, shared_dir):
     # rand_8SWXQWLQB8 (trousers): the sewn crotch junction in the cleft between the buttocks moved
     # 0.2 cm sideways and back every frame between two tangent planes a few degrees apart, which
     # the 60° crevice rule does not catch; a vertex near the body whose motion reverses from one
-    # frame to the next now gets the exact contact too, and it settles by frame ~120
-    settles_only_with(shared_spec(shared_dir, "rand_8SWXQWLQB8"), mean_all, reversal_cm=0.0)
+    # frame to the next now keeps its plane for 60 frames, and it settles by frame ~120
+    settles_only_with(lowered_shared(shared_dir, "rand_8SWXQWLQB8"), mean_all, reversal_cm=0.0)
 
 
-def shared_spec(shared_dir, name) -> BoxMesh:
+def lowered_shared(shared_dir, name) -> BoxMesh:
     from gslc.codec.garmentcode import encode
     from gslc.lower import lower
 
