@@ -214,29 +214,32 @@ def test_a_stitch_across_a_limb_closes_on_the_surface_above_its_midpoint():
                   indices=wp.array(np.asarray(m.faces, dtype=np.int32).ravel(), dtype=int, device="cpu"))
     x = np.array([[0.0, 103.0, 2.95], [0.0, 103.0, -2.95],  # either side of the arm, 1 cm below its top
                   [5.0, 110.0, 2.0], [5.0, 110.0, -2.0],  # above the arm
-                  [-5.0, 103.85, 0.0], [-5.0, 103.85, 0.0]])  # a closed pair 0.15 cm inside the arm's top
-    ij = np.array([[0, 1], [2, 3], [4, 5]], np.int32)
-    via = wp.zeros(3, dtype=wp.vec3, device="cpu")
-    zeros = wp.array(np.zeros(6, np.int32), dtype=int, device="cpu")
+                  [-5.0, 103.85, 0.0], [-5.0, 103.85, 0.0],  # a closed pair 0.15 cm inside the arm's top
+                  [-11.9, 103.85, 0.0], [-8.1, 103.85, 0.0]])  # a pair 3.8 cm open, its midpoint as deep
+    ij = np.array([[0, 1], [2, 3], [4, 5], [6, 7]], np.int32)
+    via = wp.zeros(4, dtype=wp.vec3, device="cpu")
+    zeros = wp.array(np.zeros(8, np.int32), dtype=int, device="cpu")
 
     def vias(closing):
-        via_on = wp.zeros(3, dtype=int, device="cpu")
-        wp.launch(K.stitch_vias, 3, [wp.array(ij, dtype=wp.vec2i, device="cpu"),
-                                     wp.array(np.full(3, STITCH, np.int32), dtype=int, device="cpu"),
-                                     wp.array(x, dtype=wp.vec3, device="cpu"), wp.array(np.ones(6), dtype=float, device="cpu"),
+        via_on = wp.zeros(4, dtype=int, device="cpu")
+        wp.launch(K.stitch_vias, 4, [wp.array(ij, dtype=wp.vec2i, device="cpu"),
+                                     wp.array(np.full(4, STITCH, np.int32), dtype=int, device="cpu"),
+                                     wp.array(x, dtype=wp.vec3, device="cpu"), wp.array(np.ones(8), dtype=float, device="cpu"),
                                      zeros, wp.array(np.ones(1, np.int32), dtype=int, device="cpu"),
                                      wp.array(np.array([closing], np.int32), dtype=int, device="cpu"),
                                      wp.zeros(1, dtype=wp.vec3, device="cpu"), arm.id, arm.id, zeros,
-                                     CFG.stitch_via_reach, CFG.body_thickness, via, via_on], device="cpu")
+                                     CFG.stitch_via_reach, CFG.body_thickness, CFG.stitch_tolerance, via, via_on],
+                  device="cpu")
         return via_on.numpy().tolist()
 
-    assert vias(closing=1) == [1, 0, 1]
+    assert vias(closing=1) == [1, 0, 1, 1]
     # (the top of the 96-sided cylinder: within half a facet, 0.13 cm)
     np.testing.assert_allclose(via.numpy()[0], [0.0, 104.0 + CFG.body_thickness, 0.0], atol=0.13)
-    # once sewn, a pair less than the thickness inside is left to the body contact: its target
-    # flipped on and off every frame (shirt_mean's armpit seam, 0.35 cm back and forth for 2,400
-    # frames); a deeper one is still dragged out
-    assert vias(closing=0) == [1, 0, 0]
+    # once sewn, a closed pair less than the thickness inside is left to the body contact: its
+    # target flipped on and off every frame (shirt_mean's armpit seam, 0.35 cm back and forth for
+    # 2,400 frames); a deeper one is still dragged out, and so is an open one (without its target
+    # rand_4RWBI2STH9's cuff seam stalled 3.8 cm open under the forearm)
+    assert vias(closing=0) == [1, 0, 0, 1]
     np.testing.assert_allclose(via.numpy()[0], [0.0, 104.0 + CFG.body_thickness, 0.0], atol=0.13)
 
 

@@ -349,7 +349,7 @@ def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int]
 def stitch_vias(ij: wp.array[wp.vec2i], kind: wp.array[int], x: wp.array[wp.vec3], inv_mass: wp.array[float],
                 vgar: wp.array[int], active: wp.array[int], closing: wp.array[int], offset: wp.array[wp.vec3],
                 body: wp.uint64, sewing_body: wp.uint64, through_arms: wp.array[int], reach: float,
-                thickness: float, via: wp.array[wp.vec3], via_on: wp.array[int]):
+                thickness: float, closed: float, via: wp.array[wp.vec3], via_on: wp.array[int]):
     """Once per frame, for each stitch: when the midpoint of its two vertices lies inside the body
     (within `reach` of the surface), the point `thickness` above the surface closest to it. A pair
     sewn around a limb (a sleeve's front and back edges on either side of the arm) then closes over
@@ -357,9 +357,11 @@ def stitch_vias(ij: wp.array[wp.vec2i], kind: wp.array[int], x: wp.array[wp.vec3
     do, instead of stalling on both sides of it. Pairs of panels that pass through the arms while
     sewing ask the body less the arms then.
 
-    Once the garment is sewn, a midpoint less than `thickness` inside is left to the body contact:
-    a target there flipped on (pair pulled 0.3 cm out) and off (fabric pulled it back in) every
-    frame, and a shirt's armpit seam swung 0.35 cm back and forth for 2,400 frames (shirt_mean)."""
+    Once the garment is sewn, a closed pair (gap under `closed`) whose midpoint is less than
+    `thickness` inside is left to the body contact: a target there flipped on (pair pulled 0.3 cm
+    out) and off (fabric pulled it back in) every frame, and a shirt's armpit seam swung 0.35 cm
+    back and forth for 2,400 frames (shirt_mean). An open pair keeps its target: without one, a
+    cuff seam 3.8 cm open under the forearm stalled, both vertices on the skin (rand_4RWBI2STH9)."""
     k = wp.tid()
     via_on[k] = 0
     if kind[k] != STITCH:
@@ -378,7 +380,7 @@ def stitch_vias(ij: wp.array[wp.vec2i], kind: wp.array[int], x: wp.array[wp.vec3
     if not q.result or q.sign >= 0.0:
         return
     c = wp.mesh_eval_position(mesh, q.face, q.u, q.v)
-    if closing[g] == 0 and wp.length(m - c) < thickness:
+    if closing[g] == 0 and wp.length(m - c) < thickness and wp.length(x[i] - x[j]) < closed:
         return
     via[k] = c + outward_normal(mesh, q.face, q.u, q.v, q.sign, m) * thickness + o
     via_on[k] = 1

@@ -186,7 +186,7 @@ class BatchSolver:
             wp.launch(K.stitch_vias, len(self.con_rest),
                       [self.con_ij, self.con_kind, self.x, self.inv_mass, self.vgar, self.active, self.closing,
                        self.offset, self.body.id, self.sewing_body.id, self.through_arms, cfg.stitch_via_reach,
-                       cfg.body_thickness, self.via, self.via_on], device=d)
+                       cfg.body_thickness, cfg.stitch_tolerance, self.via, self.via_on], device=d)
         for _ in range(cfg.substeps):
             wp.launch(K.integrate, n, [self.x, self.x_prev, self.v, self.inv_mass, self.vgar, self.active,
                                        self.gravity_on, gravity, dt], device=d)
