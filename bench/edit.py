@@ -2,10 +2,11 @@
 four edits — panel scaling (0.8×, 1.2×), curve adjustment (sleeve Bézier/arc curvature ×1.5),
 component removal (sleeves and cuffs), sleeve spread (+10 cm) — each edited pattern linted and
 lowered to a box mesh at 1 cm; with --sim also draped on GarmentCode's mean_all (the body the
-garments were made for, with its segmentation; CPU, lowered at 3 cm, at most 1200 frames). Prints
-a table.
+garments were made for, with its segmentation; CPU, lowered at 3 cm, at most 1200 frames). With
+--sim --drapable the garments are the first ones whose unedited pattern drapes, so the table says
+whether editing keeps a garment drapable (the paper edits patterns that drape). Prints a table.
 
-    python bench/edit.py [GARMENTS=12] [--sim]
+    python bench/edit.py [GARMENTS=12] [--sim [--drapable]]
 """
 from __future__ import annotations
 
@@ -33,20 +34,33 @@ EDITS = {
 }
 
 
-def main(n: int = 12, sim: bool = False):
-    garments = []
+def main(n: int = 12, sim: bool = False, drapable: bool = False):
+    sleeved = []
     for name, spec in specs():
         g, _ = encode(spec)
         if sum("sleeve" in p.name for p in g.panels) >= 2:
-            garments.append((name, g))
-    garments = garments[:n]
-    drape = body = None
+            sleeved.append((name, g))
+    drape_sim = None
     if sim:
-        from gslc.sim import drape as drape  # noqa: F811 (optional stage)
-        from gslc.sim import load_body
+        from gslc.sim import drape, load_body
 
         bodies = SHARED / "bodies"
         body = load_body(bodies / "mean_all.obj", segmentation=bodies / "ggg_body_segmentation.json")
+
+        def drape_sim(name, g):  # coarse and capped: a CPU-sized drape
+            return drape(lower(g, SIM_RESOLUTION, merge=False), body, max_frames=SIM_FRAMES, name=name)
+
+    if drapable:
+        garments, tried = [], 0
+        for name, g in sleeved:
+            if len(garments) == n:
+                break
+            tried += 1
+            if drape_sim(name, quantize(g)).success:
+                garments.append((name, g))
+        print(f"{len(garments)} of the first {tried} shared garments with sleeves drape unedited")
+    else:
+        garments = sleeved[:n]
     print(f"{len(garments)} shared garments with sleeves × {len(EDITS)} edits; {machine()}")
     print("| edit | edited | lint clean | lowered | median vertices |" + (" draped |" if sim else ""))
     print("|---|---|---|---|---|" + ("---|" if sim else ""))
@@ -72,8 +86,8 @@ def main(n: int = 12, sim: bool = False):
                 continue
             lowered += 1
             verts.append(mesh.n_vertices)
-            if drape is not None:  # coarse and capped: a CPU-sized drape
-                r = drape(lower(g2, SIM_RESOLUTION, merge=False), body, max_frames=SIM_FRAMES, name=name)
+            if drape_sim is not None:
+                r = drape_sim(name, g2)
                 draped += r.success
                 labels[r.label] = labels.get(r.label, 0) + 1
         med = sorted(verts)[len(verts) // 2] if verts else 0
@@ -85,4 +99,6 @@ def main(n: int = 12, sim: bool = False):
 
 if __name__ == "__main__":
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
-    main(int(args[0]) if args else 12, "--sim" in sys.argv)
+    if "--drapable" in sys.argv and "--sim" not in sys.argv:
+        sys.exit("--drapable needs --sim")
+    main(int(args[0]) if args else 12, "--sim" in sys.argv, "--drapable" in sys.argv)

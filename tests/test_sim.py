@@ -475,8 +475,8 @@ def test_panels_pass_through_the_arms_while_sewing():
 
 
 def test_collars_are_held_while_sewing():
-    """Labels in `sewing_attachment_labels` keep their placed height from the first frame (the
-    others only once the stitches are closed)."""
+    """Labels in `sewing_attachment_labels` keep from sinking below their placed height from the
+    first frame (the others are held only once the stitches are closed)."""
     m = tube()
     top = m.label_mask("lower_interface")
     assert (build_cloth(m, ("lower_interface",)).attached[top] == 1).all()
@@ -484,4 +484,25 @@ def test_collars_are_held_while_sewing():
     assert (c.attached[top] == 2).all() and (c.attached[~top] == 0).all()
     held = drape(m, box_body(), replace(CFG, sewing_attachment_labels=("lower_interface",)), max_frames=5)
     assert held.closing_frames == 0  # still sewing
-    assert np.abs(held.vertices[top, 1] - m.vertices[top, 1]).max() < 1e-3
+    assert (held.vertices[top, 1] >= m.vertices[top, 1] - 1e-3).all()
+
+
+def test_held_vertices_may_rise_while_sewing_and_keep_their_height_after():
+    # while sewing a held collar corner only keeps from sinking: held at its placed height, below
+    # the shoulder top, it could not follow its shoulder seam over the shoulder
+    # (rand_32U5CXUHGK: the seam stalled 14 cm open); after sewing the height is kept exactly
+    from gslc.sim import kernels as K
+
+    start = np.array([[0.0, 12.0, 0.0], [1.0, 8.0, 0.0], [2.0, 12.0, 0.0]])
+    target_y = wp.array(np.array([10.0, 10.0, 10.0]), dtype=float, device="cpu")
+    attached = wp.array(np.array([2, 2, 0], np.int32), dtype=int, device="cpu")
+
+    def held(phase):
+        x = wp.array(start, dtype=wp.vec3, device="cpu")
+        wp.launch(K.hold_attached, 3, [x, target_y, attached, wp.zeros(3, dtype=int, device="cpu"),
+                                       wp.array(np.ones(1, np.int32), dtype=int, device="cpu"),
+                                       wp.array(np.array([phase], np.int32), dtype=int, device="cpu")], device="cpu")
+        return x.numpy()[:, 1].tolist()
+
+    assert held(phase=2) == [12.0, 10.0, 12.0]  # sewing: above stays, below is lifted, unheld free
+    assert held(phase=1) == [10.0, 10.0, 12.0]  # after sewing: the height, exactly

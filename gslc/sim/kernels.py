@@ -101,13 +101,19 @@ def hold_attached(x: wp.array[wp.vec3], target_y: wp.array[float], attached: wp.
                   active: wp.array[int], attach_on: wp.array[int]):
     """Attachment constraint: labelled vertices (waistbands, collars) keep their height and move
     freely in the horizontal plane, so the seam can still wrap around the body. `attach_on[g]` 2
-    (while sewing) holds the vertices with `attached` 2, 1 (after sewing) those with 1 or 2."""
+    (while sewing) holds the vertices with `attached` 2, 1 (after sewing) those with 1 or 2.
+    While sewing they only keep from sinking below their height: a collar's corners placed lower
+    than the shoulder top, held there exactly, could not follow their shoulder seam over the
+    shoulder, and the seam stalled 14 cm open on the chest and the back (rand_32U5CXUHGK)."""
     i = wp.tid()
     g = vgar[i]
     if attached[i] == 0 or active[g] == 0 or attach_on[g] == 0 or attached[i] < attach_on[g]:
         return
     p = x[i]
-    x[i] = wp.vec3(p[0], target_y[i], p[2])
+    y = target_y[i]
+    if attach_on[g] == 2:
+        y = wp.max(y, p[1])
+    x[i] = wp.vec3(p[0], y, p[2])
 
 
 @wp.func
