@@ -340,13 +340,45 @@ def test_shirt_stays_on_the_torso(skirt_and_shirt):
 
 
 def test_armpit_cloth_settles(mean_all, shared_dir):
-    # rand_EU879KHOEO (a top): front-panel cloth in the armpit, between arm and torso. Against
-    # once-a-frame tangent planes it cycled through the same 4 positions every 4 frames, its
-    # closest body point jumping between arm and torso, for all 2,400 frames (static_equilibrium);
-    # vertices whose plane turns by more than 60° in a frame now ask the BVH every substep for
-    # 60 frames, and it settles by frame ~320 (the reversal rule of the next test alone settles
-    # it too, by frame ~520; with neither it never does)
-    settles_only_with(lowered_shared(shared_dir, "rand_EU879KHOEO"), mean_all, crevice_turn_deg=180.0, reversal_cm=0.0)
+    # rand_EU879KHOEO (a top): front-panel cloth in the armpit, between arm and torso, once cycled
+    # through the same 4 positions every 4 frames against once-a-frame tangent planes, for all
+    # 2,400 frames; since collars may rise while sewing (e6a0a40) it settles with or without the
+    # crevice rule (frame ~280 with it), so this is a regression test of the garment
+    r = drape(lowered_shared(shared_dir, "rand_EU879KHOEO"), mean_all, CFG, "cpu", "garment", max_frames=600)
+    check_drape(r)
+    assert r.success and r.static, r
+
+
+def test_crevice_and_reversal_rules_mark_vertices():
+    # body_planes, once a frame: a vertex whose tangent plane turned by more than crevice_turn_deg
+    # (here from a box's top face to its side, 90°) collides with the exact body for
+    # crevice_frames; one whose motion reversed keeps its plane (plane_hold) as long; a vertex
+    # gliding along one face gets neither
+    import trimesh
+
+    from gslc.sim import kernels as K
+
+    box = trimesh.creation.box(extents=(10.0, 10.0, 10.0))
+    body = wp.Mesh(points=wp.array(np.asarray(box.vertices), dtype=wp.vec3, device="cpu"),
+                   indices=wp.array(np.asarray(box.faces, dtype=np.int32).ravel(), dtype=int, device="cpu"))
+    frames = [np.array([[4.5, 5.5, 0.0], [-4.0, 5.5, 0.0], [0.0, 5.5, 2.0]]),  # over the top face
+              np.array([[5.5, 4.5, 0.0], [-3.5, 5.5, 0.0], [0.0, 5.5, 2.5]]),  # round the edge; along; along
+              np.array([[5.5, 4.4, 0.0], [-3.0, 5.5, 0.0], [0.0, 5.5, 2.0]])]  # still; along; back
+    z = {k: wp.zeros(3, dtype=t, device="cpu") for k, t in
+         [("near", int), ("crevice", int), ("hold", int), ("p", wp.vec3), ("n", wp.vec3), ("last", wp.vec3),
+          ("move", wp.vec3)]}
+    z["last"].assign(frames[0])
+    seen = []
+    for x in frames:
+        wp.launch(K.body_planes, 3, [wp.array(x, dtype=wp.vec3, device="cpu"), wp.zeros(3, dtype=int, device="cpu"),
+                                     wp.array(np.ones(1, np.int32), dtype=int, device="cpu"),
+                                     wp.zeros(1, dtype=wp.vec3, device="cpu"), body.id, 3.0, z["near"], z["p"], z["n"],
+                                     z["crevice"], float(np.cos(np.radians(CFG.crevice_turn_deg))), CFG.crevice_frames,
+                                     z["last"], z["move"], CFG.reversal_cm, z["hold"], CFG.frame_margin], device="cpu")
+        seen.append((z["crevice"].numpy().tolist(), z["hold"].numpy().tolist()))
+    assert seen[0] == ([0, 0, 0], [0, 0, 0])
+    assert seen[1] == ([CFG.crevice_frames, 0, 0], [0, 0, 0])  # the plane turned 90°
+    assert seen[2] == ([CFG.crevice_frames - 1, 0, 0], [0, 0, CFG.crevice_frames])  # counting down; reversed
 
 
 def test_cloth_swinging_between_two_planes_settles(mean_all, shared_dir):
