@@ -339,14 +339,13 @@ def test_shirt_stays_on_the_torso(skirt_and_shirt):
     assert skirt_and_shirt[1].success, skirt_and_shirt[1]
 
 
-def test_armpit_cloth_settles(mean_all, shared_dir):
-    # rand_EU879KHOEO (a top): front-panel cloth in the armpit, between arm and torso, once cycled
-    # through the same 4 positions every 4 frames against once-a-frame tangent planes, for all
-    # 2,400 frames; since collars may rise while sewing (e6a0a40) it settles with or without the
-    # crevice rule (frame ~280 with it), so this is a regression test of the garment
-    r = drape(lowered_shared(shared_dir, "rand_EU879KHOEO"), mean_all, CFG, "cpu", "garment", max_frames=600)
-    check_drape(r)
-    assert r.success and r.static, r
+def test_sleeve_settles_only_with_the_crevice_rule(mean_all, shared_dir):
+    # rand_A06Y5MIHA8 (a top with cuffed sleeves): without the crevice rule (vertices whose tangent
+    # plane turns by more than 60° in a frame collide with the exact body for 60 frames) its left
+    # sleeve and cuff still move up to 0.44 cm a frame at frame 600 and never settle
+    # (static_equilibrium at 2,400); with it the top is static by frame ~240. (rand_EU879KHOEO's
+    # armpit cloth, the rule's first case, settles without it since collars may rise while sewing.)
+    settles_only_with(lowered_shared(shared_dir, "rand_A06Y5MIHA8"), mean_all, crevice_turn_deg=180.0)
 
 
 def test_crevice_and_reversal_rules_mark_vertices():
