@@ -41,10 +41,10 @@ class SimConfig:
     max_self_intersections: int = 300
     attachment_frames: int = 400  # attachments released at this frame (or once static while held)
     attachment_labels: tuple[str, ...] = ("lower_interface", "right_collar", "left_collar", "strapless_top")
-    # of those, the ones held at their placed height while sewing too: a collar held up keeps a
-    # top's shoulder seams on the shoulders while its side seams close (unheld, they slid to armpit
-    # height); not `lower_interface`: a waistband sewn to a skirt top placed at another height
-    # could not close while both are held
+    # of those, the ones kept from sinking below their placed height while sewing too: a collar
+    # held up keeps a top's shoulder seams on the shoulders while its side seams close (unheld,
+    # they slid to armpit height); not `lower_interface`: a waistband sewn to a skirt top placed
+    # at another height could not close while both are held
     sewing_attachment_labels: tuple[str, ...] = ("right_collar", "left_collar", "strapless_top")
     body_thickness: float = 0.3  # cm kept between cloth and body (GarmentCode: 0.25)
     # a stitch whose midpoint is inside the body, up to this deep, closes on the surface above it
