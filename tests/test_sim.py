@@ -199,6 +199,11 @@ def test_tube_closes_around_a_box_and_stays_out_of_it():
     assert r.closing_frames >= CFG.zero_gravity_frames
 
 
+def cpu_mesh(vertices, faces) -> wp.Mesh:
+    return wp.Mesh(points=wp.array(np.asarray(vertices, float), dtype=wp.vec3, device="cpu"),
+                   indices=wp.array(np.asarray(faces, dtype=np.int32).ravel(), dtype=int, device="cpu"))
+
+
 def test_a_stitch_across_a_limb_closes_on_the_surface_above_its_midpoint():
     # a sleeve's front and back edges either side of the arm: the straight closing path runs
     # through the arm; the stitch's target becomes the surface point above its midpoint (the top
@@ -210,8 +215,7 @@ def test_a_stitch_across_a_limb_closes_on_the_surface_above_its_midpoint():
 
     m = trimesh.creation.cylinder(radius=4.0, height=60.0, sections=96)
     m.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))  # along x
-    arm = wp.Mesh(points=wp.array(np.asarray(m.vertices) + [0.0, 100.0, 0.0], dtype=wp.vec3, device="cpu"),
-                  indices=wp.array(np.asarray(m.faces, dtype=np.int32).ravel(), dtype=int, device="cpu"))
+    arm = cpu_mesh(np.asarray(m.vertices) + [0.0, 100.0, 0.0], m.faces)
     x = np.array([[0.0, 103.0, 2.95], [0.0, 103.0, -2.95],  # either side of the arm, 1 cm below its top
                   [5.0, 110.0, 2.0], [5.0, 110.0, -2.0],  # above the arm
                   [-5.0, 103.85, 0.0], [-5.0, 103.85, 0.0],  # a closed pair 0.15 cm inside the arm's top
@@ -358,8 +362,7 @@ def test_crevice_and_reversal_rules_mark_vertices():
     from gslc.sim import kernels as K
 
     box = trimesh.creation.box(extents=(10.0, 10.0, 10.0))
-    body = wp.Mesh(points=wp.array(np.asarray(box.vertices), dtype=wp.vec3, device="cpu"),
-                   indices=wp.array(np.asarray(box.faces, dtype=np.int32).ravel(), dtype=int, device="cpu"))
+    body = cpu_mesh(box.vertices, box.faces)
     frames = [np.array([[4.5, 5.5, 0.0], [-4.0, 5.5, 0.0], [0.0, 5.5, 2.0]]),  # over the top face
               np.array([[5.5, 4.5, 0.0], [-3.5, 5.5, 0.0], [0.0, 5.5, 2.5]]),  # round the edge; along; along
               np.array([[5.5, 4.4, 0.0], [-3.0, 5.5, 0.0], [0.0, 5.5, 2.0]])]  # still; along; back
