@@ -231,7 +231,7 @@ def test_a_stitch_across_a_limb_closes_on_the_surface_above_its_midpoint():
                                      wp.array(x, dtype=wp.vec3, device="cpu"), wp.array(np.ones(8), dtype=float, device="cpu"),
                                      zeros, wp.array(np.ones(1, np.int32), dtype=int, device="cpu"),
                                      wp.array(np.array([closing], np.int32), dtype=int, device="cpu"),
-                                     wp.zeros(1, dtype=wp.vec3, device="cpu"), arm.id, arm.id, zeros,
+                                     arm.id, arm.id, zeros,
                                      CFG.stitch_via_reach, CFG.body_thickness, CFG.stitch_tolerance, via, via_on],
                   device="cpu")
         return via_on.numpy().tolist()
@@ -374,7 +374,7 @@ def test_crevice_and_reversal_rules_mark_vertices():
     for x in frames:
         wp.launch(K.body_planes, 3, [wp.array(x, dtype=wp.vec3, device="cpu"), wp.zeros(3, dtype=int, device="cpu"),
                                      wp.array(np.ones(1, np.int32), dtype=int, device="cpu"),
-                                     wp.zeros(1, dtype=wp.vec3, device="cpu"), body.id, 3.0, z["near"], z["p"], z["n"],
+                                     body.id, 3.0, z["near"], z["p"], z["n"],
                                      z["crevice"], float(np.cos(np.radians(CFG.crevice_turn_deg))), CFG.crevice_frames,
                                      z["last"], z["move"], CFG.reversal_cm, z["hold"], CFG.frame_margin], device="cpu")
         seen.append((z["crevice"].numpy().tolist(), z["hold"].numpy().tolist()))
@@ -412,10 +412,11 @@ def settles_only_with(mesh, body, **rule_off):
 def test_batch_matches_single_garments(mean_all, skirt_and_shirt):
     both = drape_many([lowered(SKIRT), lowered(SHIRT)], mean_all, CFG, "cpu", ["skirt", "shirt"], batch_size=2,
                       max_frames=FRAMES)
+    # garments of a batch share the body and nothing else: each drapes exactly as alone (they once
+    # sat 4 m apart, and float32 rounding far from the origin kept them from becoming static)
     for solo, batched in zip(skirt_and_shirt, both):
-        assert batched.label == solo.label and batched.success == solo.success
-        # each garment back in the body's frame (not at its place in the batch row)
-        assert abs(np.median(batched.vertices[:, 0]) - np.median(solo.vertices[:, 0])) < 5.0
+        assert (batched.label, batched.frames, batched.closing_frames) == (solo.label, solo.frames, solo.closing_frames)
+        np.testing.assert_array_equal(batched.vertices, solo.vertices)
         assert batched.max_stitch_gap_cm < 0.5
 
 

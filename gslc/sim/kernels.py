@@ -1,10 +1,11 @@
 """Warp kernels of the XPBD cloth solver. Units: cm, s. Every kernel runs unchanged on `cpu` and
 `cuda`. Vertices of several garments live in one set of arrays: `vgar[i]` is vertex i's garment
 and per-garment switches (`active`, `gravity_on`, `closing`, `attach_on`, ...) are arrays, so one
-captured graph serves every phase of every garment in a batch. Each garment has its own spatial
-`offset` (garments of a batch sit side by side in space, each on its own copy of the body: the
-body is queried at `x - offset`), so one cloth BVH holds the whole batch without cross-garment
-contacts."""
+captured graph serves every phase of every garment in a batch. Every garment sits on the one
+body in the body's frame; each has its own cloth BVH (`cloth[g]`, over its triangles only), so
+garments of a batch never touch each other. (Garments once sat side by side, 4 m apart in x, with
+one BVH: at 50 m from the origin float32 rounds positions to 5e-4 cm, and that noise, pumped
+through the constraint projections, kept them from ever counting as static.)"""
 from __future__ import annotations
 
 import warp as wp
@@ -175,13 +176,17 @@ MAX_CANDIDATES = wp.constant(8)
 
 
 @wp.kernel
-def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.uint64, tri: wp.array[int], vgar: wp.array[int],
+def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.array[wp.uint64], face_start: wp.array[int],
+                            tri: wp.array[int], vgar: wp.array[int],
                             active: wp.array[int], closing: wp.array[int], partner_offsets: wp.array[int], partners: wp.array[int],
-                            uv: wp.array[wp.vec2], panel: wp.array[int], filter_distance: float, reach: float,
-                            cand: wp.array2d[int], n_cand: wp.array[int]):
-    """Broad phase, once per frame: for each vertex, up to MAX_CANDIDATES cloth triangles within
-    `reach` (thickness + the motion a frame may bring). Left out: triangles of the vertex's seam
-    neighbourhood, and triangles of its own panel with a corner within `filter_distance` of it in
+                            uv: wp.array[wp.vec2], panel: wp.array[int], filter_distance: wp.array[float], reach: float,
+                            cand: wp.array2d[int], cand_dist: wp.array2d[float], n_cand: wp.array[int]):
+    """Broad phase, once per frame: for each vertex, the MAX_CANDIDATES nearest triangles of its
+    garment (its BVH `cloth[g]`, whose faces start at `face_start[g]` in `tri`) within `reach`
+    (thickness + the motion a frame may bring). The nearest, not the first the BVH yields: at 1 cm
+    a layer 0.3 cm away has 10–14 triangles within reach, and keeping whichever 8 came first
+    often dropped the one the vertex was about to pass through. Left out: triangles of the vertex's seam
+    neighbourhood, and triangles of its own panel with a corner within `filter_distance[g]` of it in
     the flat pattern (gathers and tight folds would otherwise fight their own neighbours forever).
     None while a garment's stitches close: panels may pass through each other while being sewn."""
     i = wp.tid()
@@ -193,24 +198,35 @@ def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.uint64, tri: wp.arra
     pi = panel[i]
     ui = uv[i]
     ext = wp.vec3(reach)
-    query = wp.mesh_query_aabb(cloth, p - ext, p + ext)
-    f = int(0)
+    query = wp.mesh_query_aabb(cloth[g], p - ext, p + ext)
+    local = int(0)
     n = int(0)
-    while wp.mesh_query_next(query, f):
+    while wp.mesh_query_next(query, local):
+        f = face_start[g] + local
         a = tri[3 * f]
         b = tri[3 * f + 1]
         c = tri[3 * f + 2]
         if excluded(i, a, b, c, partner_offsets, partners):
             continue
-        if panel[a] == pi and wp.length(uv[a] - ui) < filter_distance:
+        if panel[a] == pi and wp.length(uv[a] - ui) < filter_distance[g]:
             continue
         bary = closest_bary(p, x[a], x[b], x[c])
         q = x[a] * bary[0] + x[b] * bary[1] + x[c] * bary[2]
-        if wp.length(p - q) > reach:
+        dist = wp.length(p - q)
+        if dist > reach:
             continue
+        slot = n
         if n < MAX_CANDIDATES:
-            cand[i, n] = f
             n += 1
+        else:  # full: replace the farthest kept, if this one is nearer
+            slot = int(0)
+            for k in range(1, MAX_CANDIDATES):
+                if cand_dist[i, k] > cand_dist[i, slot]:
+                    slot = k
+            if dist >= cand_dist[i, slot]:
+                continue
+        cand[i, slot] = f
+        cand_dist[i, slot] = dist
     n_cand[i] = n
 
 
@@ -292,7 +308,7 @@ def outward_normal(mesh: wp.uint64, face: int, u: float, v: float, sign: float, 
 
 
 @wp.kernel
-def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int], offset: wp.array[wp.vec3],
+def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
                 body: wp.uint64, reach: float, near: wp.array[int], plane_p: wp.array[wp.vec3],
                 plane_n: wp.array[wp.vec3], crevice: wp.array[int], crevice_turn: float, crevice_frames: int,
                 last_x: wp.array[wp.vec3], last_move: wp.array[wp.vec3], reversal: float,
@@ -328,7 +344,7 @@ def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int]
     came = last_move[i]
     last_x[i] = x[i]
     last_move[i] = moved
-    p = x[i] - offset[g]
+    p = x[i]
     if plane_hold[i] > 0:
         plane_hold[i] = plane_hold[i] - 1
         d = p - plane_p[i]
@@ -353,7 +369,7 @@ def body_planes(x: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int]
 
 @wp.kernel
 def stitch_vias(ij: wp.array[wp.vec2i], kind: wp.array[int], x: wp.array[wp.vec3], inv_mass: wp.array[float],
-                vgar: wp.array[int], active: wp.array[int], closing: wp.array[int], offset: wp.array[wp.vec3],
+                vgar: wp.array[int], active: wp.array[int], closing: wp.array[int],
                 body: wp.uint64, sewing_body: wp.uint64, through_arms: wp.array[int], reach: float,
                 thickness: float, closed: float, via: wp.array[wp.vec3], via_on: wp.array[int]):
     """Once per frame, for each stitch: when the midpoint of its two vertices lies inside the body
@@ -377,8 +393,7 @@ def stitch_vias(ij: wp.array[wp.vec2i], kind: wp.array[int], x: wp.array[wp.vec3
     g = vgar[i]
     if active[g] == 0 or inv_mass[i] == 0.0 or inv_mass[j] == 0.0:
         return
-    o = offset[g]
-    m = (x[i] + x[j]) * 0.5 - o
+    m = (x[i] + x[j]) * 0.5
     mesh = body
     if closing[g] != 0 and through_arms[i] != 0 and through_arms[j] != 0:
         mesh = sewing_body
@@ -388,22 +403,22 @@ def stitch_vias(ij: wp.array[wp.vec2i], kind: wp.array[int], x: wp.array[wp.vec3
     c = wp.mesh_eval_position(mesh, q.face, q.u, q.v)
     if closing[g] == 0 and wp.length(m - c) < thickness and wp.length(x[i] - x[j]) < closed:
         return
-    via[k] = c + outward_normal(mesh, q.face, q.u, q.v, q.sign, m) * thickness + o
+    via[k] = c + outward_normal(mesh, q.face, q.u, q.v, q.sign, m) * thickness
     via_on[k] = 1
 
 
 @wp.func
-def push_out_of_plane(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], i: int, o: wp.vec3, c: wp.vec3,
-                      n: wp.vec3, mu: float, thickness: float):
-    """Push vertex i (at x[i] - o in the body's frame) to `thickness` in front of the plane (c, n)
-    with position-based Coulomb friction `mu`."""
-    p = x[i] - o
+def push_out_of_plane(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], i: int, c: wp.vec3, n: wp.vec3,
+                      mu: float, thickness: float):
+    """Push vertex i to `thickness` in front of the plane (c, n) with position-based Coulomb
+    friction `mu`."""
+    p = x[i]
     sd = wp.dot(p - c, n)
     if sd >= thickness:
         return
     depth = thickness - sd
     pn = p + n * depth
-    moved = pn - (x_prev[i] - o)
+    moved = pn - x_prev[i]
     tangential = moved - n * wp.dot(moved, n)
     lt = wp.length(tangential)
     if lt > 0.0:
@@ -411,13 +426,13 @@ def push_out_of_plane(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], i: int, o
             pn = pn - tangential
         else:
             pn = pn - tangential * (mu * depth / lt)
-    push_without_kick(x, x_prev, i, pn + o, n, 1.0)
+    push_without_kick(x, x_prev, i, pn, n, 1.0)
 
 
 @wp.kernel
 def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
                  closing: wp.array[int], near: wp.array[int], plane_p: wp.array[wp.vec3],
-                 plane_n: wp.array[wp.vec3], crevice: wp.array[int], offset: wp.array[wp.vec3],
+                 plane_n: wp.array[wp.vec3], crevice: wp.array[int],
                  friction: wp.array[float], body: wp.uint64, sewing_body: wp.uint64, through_arms: wp.array[int],
                  sewn: wp.array[int], exact: int, thickness: float, radius: float):
     """Push vertices out to `thickness` above the body with position-based Coulomb friction: the
@@ -430,7 +445,6 @@ def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array
     g = vgar[i]
     if active[g] == 0:
         return
-    o = offset[g]
     # no friction on sewn vertices: it would cancel the stitch's own pull along the skin and hold
     # a seam that is pressed onto the body (a snug waistband) open
     mu = wp.where(sewn[i] != 0, 0.0, friction[g])
@@ -438,15 +452,15 @@ def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array
         mesh = body
         if closing[g] != 0 and through_arms[i] != 0:
             mesh = sewing_body
-        p = x[i] - o
+        p = x[i]
         q = wp.mesh_query_point_sign_normal(mesh, p, radius)
         if q.result:
-            push_out_of_plane(x, x_prev, i, o, wp.mesh_eval_position(mesh, q.face, q.u, q.v),
+            push_out_of_plane(x, x_prev, i, wp.mesh_eval_position(mesh, q.face, q.u, q.v),
                               outward_normal(mesh, q.face, q.u, q.v, q.sign, p), mu, thickness)
         return
     if near[i] == 0:
         return
-    push_out_of_plane(x, x_prev, i, o, plane_p[i], plane_n[i], mu, thickness)
+    push_out_of_plane(x, x_prev, i, plane_p[i], plane_n[i], mu, thickness)
 
 
 @wp.kernel
@@ -473,7 +487,7 @@ def update_velocity(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], v: wp.array
 
 @wp.kernel
 def frame_stats(x: wp.array[wp.vec3], x_frame: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
-                offset: wp.array[wp.vec3], lo: wp.vec3, hi: wp.vec3, static_threshold: float,
+                lo: wp.vec3, hi: wp.vec3, static_threshold: float,
                 stats: wp.array2d[float]):
     """Per garment: [0] vertices that moved more than `static_threshold` this frame, [1]
     non-finite vertices, [2] vertices outside the box [lo, hi] around the body."""
@@ -485,8 +499,7 @@ def frame_stats(x: wp.array[wp.vec3], x_frame: wp.array[wp.vec3], vgar: wp.array
             wp.atomic_add(stats, g, 0, 1.0)
         if not wp.isfinite(p):
             wp.atomic_add(stats, g, 1, 1.0)
-        q = p - offset[g]
-        if q[0] < lo[0] or q[1] < lo[1] or q[2] < lo[2] or q[0] > hi[0] or q[1] > hi[1] or q[2] > hi[2]:
+        if p[0] < lo[0] or p[1] < lo[1] or p[2] < lo[2] or p[0] > hi[0] or p[1] > hi[1] or p[2] > hi[2]:
             wp.atomic_add(stats, g, 2, 1.0)
     x_frame[i] = p
 
@@ -532,15 +545,14 @@ def segment_hits_triangle(p: wp.vec3, q: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.
 
 @wp.kernel
 def count_body_crossings(edges: wp.array[wp.vec2i], x: wp.array[wp.vec3], vgar: wp.array[int],
-                         offset: wp.array[wp.vec3], body: wp.uint64, counts: wp.array[int]):
+                         body: wp.uint64, counts: wp.array[int]):
     """Cloth edges that cross the body surface (GarmentCode's cloth-body intersection count)."""
     k = wp.tid()
     i = edges[k][0]
     j = edges[k][1]
     g = vgar[i]
-    o = offset[g]
-    a = x[i] - o
-    d = x[j] - o - a
+    a = x[i]
+    d = x[j] - a
     length = wp.length(d)
     if length < 1.0e-7:
         return
@@ -551,7 +563,8 @@ def count_body_crossings(edges: wp.array[wp.vec2i], x: wp.array[wp.vec3], vgar: 
 
 @wp.kernel
 def count_self_crossings(edges: wp.array[wp.vec2i], x: wp.array[wp.vec3], vgar: wp.array[int],
-                         cloth: wp.uint64, tri: wp.array[int], partner_offsets: wp.array[int],
+                         cloth: wp.array[wp.uint64], face_start: wp.array[int], tri: wp.array[int],
+                         partner_offsets: wp.array[int],
                          partners: wp.array[int], counts: wp.array[int]):
     """Cloth edges that cross a cloth triangle not adjacent to them (nor to a vertex sewn to
     their ends): GarmentCode's cloth self-intersection count."""
@@ -560,26 +573,28 @@ def count_self_crossings(edges: wp.array[wp.vec2i], x: wp.array[wp.vec3], vgar: 
     j = edges[k][1]
     p = x[i]
     q = x[j]
-    query = wp.mesh_query_aabb(cloth, wp.min(p, q), wp.max(p, q))
-    f = int(0)
-    while wp.mesh_query_next(query, f):
+    g = vgar[i]
+    query = wp.mesh_query_aabb(cloth[g], wp.min(p, q), wp.max(p, q))
+    local = int(0)
+    while wp.mesh_query_next(query, local):
+        f = face_start[g] + local
         a = tri[3 * f]
         b = tri[3 * f + 1]
         c = tri[3 * f + 2]
         if excluded(i, a, b, c, partner_offsets, partners) or excluded(j, a, b, c, partner_offsets, partners):
             continue
         if segment_hits_triangle(p, q, x[a], x[b], x[c]):
-            wp.atomic_add(counts, vgar[i], 1)
+            wp.atomic_add(counts, g, 1)
             break
 
 
 @wp.kernel
-def body_distance(x: wp.array[wp.vec3], vgar: wp.array[int], offset: wp.array[wp.vec3], body: wp.uint64,
+def body_distance(x: wp.array[wp.vec3], body: wp.uint64,
                   radius: float, sd: wp.array[float]):
     """Signed distance of each vertex to the body (negative inside), `radius` where farther. Inside
     by the winding number: far from the surface the angle-weighted normal test is not reliable."""
     i = wp.tid()
-    p = x[i] - offset[vgar[i]]
+    p = x[i]
     q = wp.mesh_query_point_sign_winding_number(body, p, radius)
     sd[i] = radius
     if q.result:

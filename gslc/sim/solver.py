@@ -21,8 +21,6 @@ from .body import Body
 from .cloth import Cloth
 from .result import EXPLOSION, NAN, STATIC_EQUILIBRIUM, TIMEOUT, SimConfig
 
-_SPACING = 400.0  # cm between garments of a batch (each on its own copy of the body)
-
 
 def torn_edges(x: np.ndarray, edges: np.ndarray, rest: np.ndarray, cfg: SimConfig) -> int:
     """Edges stretched beyond `explosion_strain` × their rest length and by more than 1 cm (a tiny
@@ -61,10 +59,8 @@ class BatchSolver:
         counts = np.array([c.n_vertices for c in cloths])
         starts = np.concatenate([[0], np.cumsum(counts)])
         self.starts = starts
-        self.offsets = np.zeros((n, 3))
-        self.offsets[:, 0] = np.arange(n) * _SPACING
         vgar = np.repeat(np.arange(n), counts)
-        x = np.concatenate([c.positions + self.offsets[g] for g, c in enumerate(cloths)])
+        x = np.concatenate([c.positions for c in cloths])
         faces = np.concatenate([c.faces + starts[g] for g, c in enumerate(cloths)])
         edges = np.concatenate([c.edges + starts[g] for g, c in enumerate(cloths)])
         seam = np.concatenate([c.seam_pairs + starts[g] for g, c in enumerate(cloths)]).reshape(-1, 2)
@@ -100,6 +96,7 @@ class BatchSolver:
         self.v = wp.zeros(len(x), dtype=wp.vec3, device=d)
         self.dx = wp.zeros(len(x), dtype=wp.vec3, device=d)
         self.cand = wp.zeros((len(x), K.MAX_CANDIDATES), dtype=int, device=d)
+        self.cand_dist = wp.zeros((len(x), K.MAX_CANDIDATES), dtype=float, device=d)
         self.n_cand = wp.zeros(len(x), dtype=int, device=d)
         self.near = wp.zeros(len(x), dtype=int, device=d)
         self.plane_p = wp.zeros(len(x), dtype=wp.vec3, device=d)
@@ -126,12 +123,15 @@ class BatchSolver:
         self.tri = _wp(faces.reshape(-1).astype(np.int32), int, d)
         self.partner_offsets = _wp(partner_offsets.astype(np.int32), int, d)
         self.partners = _wp(partners.astype(np.int32), int, d)
-        self.offset = _wp(self.offsets, wp.vec3, d)
         self.uv = _wp(np.concatenate([c.uv for c in cloths]), wp.vec2, d)
         self.panel = _wp(np.concatenate([c.panel + 1000 * g for g, c in enumerate(cloths)]).astype(np.int32), int, d)
-        mean_edge = float(np.mean(np.concatenate([c.edge_rest for c in cloths])))
-        self.filter_distance = cfg.self_filter_edges * mean_edge
-        self.cloth_mesh = wp.Mesh(points=self.x, indices=self.tri)
+        self.filter_distance = _wp([cfg.self_filter_edges * float(np.mean(c.edge_rest)) for c in cloths], float, d)
+        # one BVH per garment over its own triangles (indices into the shared positions)
+        self.cloth_meshes = [wp.Mesh(points=self.x, indices=_wp(c.faces.reshape(-1) + starts[g], int, d))
+                             for g, c in enumerate(cloths)]
+        self.cloth_ids = wp.array([m.id for m in self.cloth_meshes], dtype=wp.uint64, device=d)
+        self.face_start = _wp(np.concatenate([[0], np.cumsum([len(c.faces) for c in cloths])[:-1]]).astype(np.int32),
+                              int, d)
         body_points = _wp(body.vertices, wp.vec3, d)
         self.body = wp.Mesh(points=body_points, indices=_wp(body.faces.reshape(-1).astype(np.int32), int, d),
                             support_winding_number=True)  # for the inside test of the final measurements
@@ -171,7 +171,7 @@ class BatchSolver:
         damping = math.exp(-cfg.damping * dt)
         gravity = wp.vec3(0.0, -cfg.gravity, 0.0)
         # broad phases, once per frame, with room for a frame's motion
-        wp.launch(K.body_planes, n, [self.x, self.vgar, self.active, self.offset, self.body.id,
+        wp.launch(K.body_planes, n, [self.x, self.vgar, self.active, self.body.id,
                                      cfg.body_query_radius + cfg.frame_margin, self.near, self.plane_p,
                                      self.plane_n, self.crevice, math.cos(math.radians(cfg.crevice_turn_deg)),
                                      cfg.crevice_frames, self.last_x, self.last_move,
@@ -179,13 +179,14 @@ class BatchSolver:
                                      cfg.frame_margin], device=d)
         if cfg.self_collision:
             wp.launch(K.collect_self_candidates, n,
-                      [self.x, self.cloth_mesh.id, self.tri, self.vgar, self.active, self.closing, self.partner_offsets,
+                      [self.x, self.cloth_ids, self.face_start, self.tri, self.vgar, self.active, self.closing,
+                       self.partner_offsets,
                        self.partners, self.uv, self.panel, self.filter_distance,
-                       cfg.self_thickness + cfg.frame_margin, self.cand, self.n_cand], device=d)
+                       cfg.self_thickness + cfg.frame_margin, self.cand, self.cand_dist, self.n_cand], device=d)
         if cfg.stitch_via_reach > 0 and len(self.con_rest):
             wp.launch(K.stitch_vias, len(self.con_rest),
                       [self.con_ij, self.con_kind, self.x, self.inv_mass, self.vgar, self.active, self.closing,
-                       self.offset, self.body.id, self.sewing_body.id, self.through_arms, cfg.stitch_via_reach,
+                       self.body.id, self.sewing_body.id, self.through_arms, cfg.stitch_via_reach,
                        cfg.body_thickness, cfg.stitch_tolerance, self.via, self.via_on], device=d)
         for _ in range(cfg.substeps):
             wp.launch(K.integrate, n, [self.x, self.x_prev, self.v, self.inv_mass, self.vgar, self.active,
@@ -206,8 +207,7 @@ class BatchSolver:
                                               cfg.self_thickness, self.dx], device=d)
                 wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, 1.0 - cfg.self_friction], device=d)
             wp.launch(K.body_contact, n, [self.x, self.x_prev, self.vgar, self.active, self.closing, self.near,
-                                          self.plane_p, self.plane_n, self.crevice, self.offset,
-                                          self.friction, self.body.id, self.sewing_body.id, self.through_arms,
+                                          self.plane_p, self.plane_n, self.crevice, self.friction, self.body.id, self.sewing_body.id, self.through_arms,
                                           self.sewn, 0 if cfg.body_planes else 1, cfg.body_thickness,
                                           cfg.body_query_radius],
                       device=d)
@@ -215,13 +215,17 @@ class BatchSolver:
                                              damping, math.exp(-cfg.closing_damping * dt), cfg.drag, cfg.max_speed, dt],
                       device=d)
         wp.launch(K.zero_stats, self.stats.shape, [self.stats], device=d)
-        wp.launch(K.frame_stats, n, [self.x, self.x_frame, self.vgar, self.active, self.offset, self.box_lo,
+        wp.launch(K.frame_stats, n, [self.x, self.x_frame, self.vgar, self.active, self.box_lo,
                                      self.box_hi, cfg.static_threshold, self.stats], device=d)
         if len(self.seam.shape) and self.seam.shape[0]:
             wp.launch(K.stitch_gaps, self.seam.shape[0], [self.seam, self.x, self.vgar, self.stats], device=d)
 
+    def refit(self):
+        for m in self.cloth_meshes:
+            m.refit()
+
     def frame(self):
-        self.cloth_mesh.refit()
+        self.refit()
         if self.graph is None:
             with wp.ScopedCapture(device=self.device, force_module_load=False) as cap:
                 self._launch_frame()
@@ -331,28 +335,26 @@ class BatchSolver:
 
     # ------------------------------------------------------------ measurements
     def measure(self) -> list[dict]:
-        """Final measurements of every garment (positions back in the body's frame)."""
+        """Final measurements of every garment."""
         d = self.device
         n = len(self.cloths)
-        self.cloth_mesh.refit()
+        self.refit()
         body_hits = wp.zeros(n, dtype=int, device=d)
         self_hits = wp.zeros(n, dtype=int, device=d)
         sd = wp.zeros(len(self.vgar_np), dtype=float, device=d)
         ne = self.edges.shape[0]
-        wp.launch(K.count_body_crossings, ne, [self.edges, self.x, self.vgar, self.offset, self.body.id, body_hits],
-                  device=d)
-        wp.launch(K.count_self_crossings, ne, [self.edges, self.x, self.vgar, self.cloth_mesh.id, self.tri,
+        wp.launch(K.count_body_crossings, ne, [self.edges, self.x, self.vgar, self.body.id, body_hits], device=d)
+        wp.launch(K.count_self_crossings, ne, [self.edges, self.x, self.vgar, self.cloth_ids, self.face_start, self.tri,
                                                self.partner_offsets, self.partners, self_hits], device=d)
         radius = 50.0  # deeper than any limb is thick: a vertex deep inside still counts
-        wp.launch(K.body_distance, len(self.vgar_np), [self.x, self.vgar, self.offset, self.body.id, radius, sd],
-                  device=d)
+        wp.launch(K.body_distance, len(self.vgar_np), [self.x, self.body.id, radius, sd], device=d)
         x = self.x.numpy().astype(np.float64)
         sd = sd.numpy()
         bh, sh = body_hits.numpy(), self_hits.numpy()
         out = []
         for g, c in enumerate(self.cloths):
             a, b = self.starts[g], self.starts[g + 1]
-            xg = x[a:b] - self.offsets[g]
+            xg = x[a:b]
             ln = np.linalg.norm(xg[c.edges[:, 0]] - xg[c.edges[:, 1]], axis=1)
             ratio = ln / np.maximum(c.edge_rest, 1e-9)
             torn = torn_edges(xg, c.edges, c.edge_rest, self.cfg)
