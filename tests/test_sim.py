@@ -343,13 +343,15 @@ def test_shirt_stays_on_the_torso(skirt_and_shirt):
     assert skirt_and_shirt[1].success, skirt_and_shirt[1]
 
 
-def test_sleeve_settles_only_with_the_crevice_rule(mean_all, shared_dir):
-    # rand_A06Y5MIHA8 (a top with cuffed sleeves): without the crevice rule (vertices whose tangent
-    # plane turns by more than 60° in a frame collide with the exact body for 60 frames) its left
-    # sleeve and cuff still move up to 0.44 cm a frame at frame 600 and never settle
-    # (static_equilibrium at 2,400); with it the top is static by frame ~240. (rand_EU879KHOEO's
-    # armpit cloth, the rule's first case, settles without it since collars may rise while sewing.)
-    settles_only_with(lowered_shared(shared_dir, "rand_A06Y5MIHA8"), mean_all, crevice_turn_deg=180.0)
+def test_dress_settles_only_with_the_crevice_rule(mean_all, shared_dir):
+    # rand_XKACL0QM0G (a sleeveless collared top sewn to a waistband and skirt): without the
+    # crevice rule (vertices whose tangent plane turns by more than 60° in a frame collide with
+    # the exact body for 60 frames) its torso and collar panels still move up to 1.7 cm a frame
+    # at frame 800 and it never settles (static_equilibrium at 2,400); with it the dress is static
+    # by frame ~350. (rand_EU879KHOEO's armpit cloth, the rule's first case, settles without it
+    # since collars may rise while sewing, and rand_A06Y5MIHA8's sleeve, its second, since cloth
+    # also collides with itself while sewing.)
+    settles_only_with(lowered_shared(shared_dir, "rand_XKACL0QM0G"), mean_all, crevice_turn_deg=180.0)
 
 
 def test_crevice_and_reversal_rules_mark_vertices():

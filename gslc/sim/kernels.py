@@ -177,22 +177,24 @@ MAX_CANDIDATES = wp.constant(8)
 
 @wp.kernel
 def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.array[wp.uint64], face_start: wp.array[int],
-                            tri: wp.array[int], vgar: wp.array[int],
-                            active: wp.array[int], closing: wp.array[int], partner_offsets: wp.array[int], partners: wp.array[int],
+                            tri: wp.array[int], vgar: wp.array[int], active: wp.array[int],
+                            partner_offsets: wp.array[int], partners: wp.array[int],
                             uv: wp.array[wp.vec2], panel: wp.array[int], filter_distance: wp.array[float], reach: float,
                             cand: wp.array2d[int], cand_dist: wp.array2d[float], n_cand: wp.array[int]):
     """Broad phase, once per frame: for each vertex, the MAX_CANDIDATES nearest triangles of its
     garment (its BVH `cloth[g]`, whose faces start at `face_start[g]` in `tri`) within `reach`
     (thickness + the motion a frame may bring). The nearest, not the first the BVH yields: at 1 cm
-    a layer 0.3 cm away has 10–14 triangles within reach, and keeping whichever 8 came first
-    often dropped the one the vertex was about to pass through. Left out: triangles of the vertex's seam
-    neighbourhood, and triangles of its own panel with a corner within `filter_distance[g]` of it in
+    a layer 0.3 cm away has 10–14 triangles within reach, and whichever 8 came first could miss
+    the one the vertex was about to pass through (dress_pencil: 309 crossing edges; with the
+    nearest, 212). Left out: triangles of the vertex's seam neighbourhood, and triangles of its own panel with a corner within `filter_distance[g]` of it in
     the flat pattern (gathers and tight folds would otherwise fight their own neighbours forever).
-    None while a garment's stitches close: panels may pass through each other while being sewn."""
+    Sewing included: with no self contact while the stitches closed, a blouse's halves and its
+    peplum passed through each other and stayed crossed (rand_3ZTDS7XSV1 at 1 cm: 505 crossing
+    edges when sewn, 510 at the end; with it 242)."""
     i = wp.tid()
     n_cand[i] = 0
     g = vgar[i]
-    if active[g] == 0 or closing[g] != 0:
+    if active[g] == 0:
         return
     p = x[i]
     pi = panel[i]

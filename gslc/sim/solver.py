@@ -179,7 +179,7 @@ class BatchSolver:
                                      cfg.frame_margin], device=d)
         if cfg.self_collision:
             wp.launch(K.collect_self_candidates, n,
-                      [self.x, self.cloth_ids, self.face_start, self.tri, self.vgar, self.active, self.closing,
+                      [self.x, self.cloth_ids, self.face_start, self.tri, self.vgar, self.active,
                        self.partner_offsets,
                        self.partners, self.uv, self.panel, self.filter_distance,
                        cfg.self_thickness + cfg.frame_margin, self.cand, self.cand_dist, self.n_cand], device=d)
