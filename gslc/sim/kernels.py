@@ -186,8 +186,9 @@ def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.array[wp.uint64], fa
     (thickness + the motion a frame may bring). The nearest, not the first the BVH yields: at 1 cm
     a layer 0.3 cm away has 10–14 triangles within reach, and whichever 8 came first could miss
     the one the vertex was about to pass through (dress_pencil: 309 crossing edges; with the
-    nearest, 212). Left out: triangles of the vertex's seam neighbourhood, and triangles of its own panel with a corner within `filter_distance[g]` of it in
-    the flat pattern (gathers and tight folds would otherwise fight their own neighbours forever).
+    nearest, 212). Left out: triangles of the vertex's seam neighbourhood, and triangles of its
+    own panel with a corner within `filter_distance[g]` of it in the flat pattern (gathers and
+    tight folds would otherwise fight their own neighbours forever).
     Sewing included: with no self contact while the stitches closed, a blouse's halves and its
     peplum passed through each other and stayed crossed (rand_3ZTDS7XSV1 at 1 cm: 505 crossing
     edges when sewn, 510 at the end; with it 242)."""
@@ -566,8 +567,7 @@ def count_body_crossings(edges: wp.array[wp.vec2i], x: wp.array[wp.vec3], vgar: 
 @wp.kernel
 def count_self_crossings(edges: wp.array[wp.vec2i], x: wp.array[wp.vec3], vgar: wp.array[int],
                          cloth: wp.array[wp.uint64], face_start: wp.array[int], tri: wp.array[int],
-                         partner_offsets: wp.array[int],
-                         partners: wp.array[int], counts: wp.array[int]):
+                         partner_offsets: wp.array[int], partners: wp.array[int], counts: wp.array[int]):
     """Cloth edges that cross a cloth triangle not adjacent to them (nor to a vertex sewn to
     their ends): GarmentCode's cloth self-intersection count."""
     k = wp.tid()
@@ -591,8 +591,7 @@ def count_self_crossings(edges: wp.array[wp.vec2i], x: wp.array[wp.vec3], vgar: 
 
 
 @wp.kernel
-def body_distance(x: wp.array[wp.vec3], body: wp.uint64,
-                  radius: float, sd: wp.array[float]):
+def body_distance(x: wp.array[wp.vec3], body: wp.uint64, radius: float, sd: wp.array[float]):
     """Signed distance of each vertex to the body (negative inside), `radius` where farther. Inside
     by the winding number: far from the surface the angle-weighted normal test is not reliable."""
     i = wp.tid()

@@ -62,6 +62,7 @@ class BatchSolver:
         vgar = np.repeat(np.arange(n), counts)
         x = np.concatenate([c.positions for c in cloths])
         faces = np.concatenate([c.faces + starts[g] for g, c in enumerate(cloths)])
+        face_starts = np.concatenate([[0], np.cumsum([len(c.faces) for c in cloths])])
         edges = np.concatenate([c.edges + starts[g] for g, c in enumerate(cloths)])
         seam = np.concatenate([c.seam_pairs + starts[g] for g, c in enumerate(cloths)]).reshape(-1, 2)
         # constraints of all garments, merged colour by colour (garments share no vertices)
@@ -127,11 +128,10 @@ class BatchSolver:
         self.panel = _wp(np.concatenate([c.panel + 1000 * g for g, c in enumerate(cloths)]).astype(np.int32), int, d)
         self.filter_distance = _wp([cfg.self_filter_edges * float(np.mean(c.edge_rest)) for c in cloths], float, d)
         # one BVH per garment over its own triangles (indices into the shared positions)
-        self.cloth_meshes = [wp.Mesh(points=self.x, indices=_wp(c.faces.reshape(-1) + starts[g], int, d))
-                             for g, c in enumerate(cloths)]
+        self.cloth_meshes = [wp.Mesh(points=self.x, indices=_wp(faces[a:b].reshape(-1).astype(np.int32), int, d))
+                             for a, b in zip(face_starts[:-1], face_starts[1:])]
         self.cloth_ids = wp.array([m.id for m in self.cloth_meshes], dtype=wp.uint64, device=d)
-        self.face_start = _wp(np.concatenate([[0], np.cumsum([len(c.faces) for c in cloths])[:-1]]).astype(np.int32),
-                              int, d)
+        self.face_start = _wp(face_starts[:-1].astype(np.int32), int, d)
         body_points = _wp(body.vertices, wp.vec3, d)
         self.body = wp.Mesh(points=body_points, indices=_wp(body.faces.reshape(-1).astype(np.int32), int, d),
                             support_winding_number=True)  # for the inside test of the final measurements
@@ -180,8 +180,7 @@ class BatchSolver:
         if cfg.self_collision:
             wp.launch(K.collect_self_candidates, n,
                       [self.x, self.cloth_ids, self.face_start, self.tri, self.vgar, self.active,
-                       self.partner_offsets,
-                       self.partners, self.uv, self.panel, self.filter_distance,
+                       self.partner_offsets, self.partners, self.uv, self.panel, self.filter_distance,
                        cfg.self_thickness + cfg.frame_margin, self.cand, self.cand_dist, self.n_cand], device=d)
         if cfg.stitch_via_reach > 0 and len(self.con_rest):
             wp.launch(K.stitch_vias, len(self.con_rest),
@@ -207,9 +206,9 @@ class BatchSolver:
                                               cfg.self_thickness, self.dx], device=d)
                 wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, 1.0 - cfg.self_friction], device=d)
             wp.launch(K.body_contact, n, [self.x, self.x_prev, self.vgar, self.active, self.closing, self.near,
-                                          self.plane_p, self.plane_n, self.crevice, self.friction, self.body.id, self.sewing_body.id, self.through_arms,
-                                          self.sewn, 0 if cfg.body_planes else 1, cfg.body_thickness,
-                                          cfg.body_query_radius],
+                                          self.plane_p, self.plane_n, self.crevice, self.friction, self.body.id,
+                                          self.sewing_body.id, self.through_arms, self.sewn,
+                                          0 if cfg.body_planes else 1, cfg.body_thickness, cfg.body_query_radius],
                       device=d)
             wp.launch(K.update_velocity, n, [self.x, self.x_prev, self.v, self.vgar, self.active, self.closing,
                                              damping, math.exp(-cfg.closing_damping * dt), cfg.drag, cfg.max_speed, dt],
