@@ -412,11 +412,14 @@ def settles_only_with(mesh, body, **rule_off):
 
 
 def test_batch_matches_single_garments(mean_all, skirt_and_shirt):
-    both = drape_many([lowered(SKIRT), lowered(SHIRT)], mean_all, CFG, "cpu", ["skirt", "shirt"], batch_size=2,
-                      max_frames=FRAMES)
+    skirt, shirt = skirt_and_shirt
+    assert shirt.frames < skirt.frames  # so the skirt goes on in a second solve, with the second shirt
+    out = drape_many([lowered(SHIRT), lowered(SKIRT), lowered(SHIRT)], mean_all, CFG, "cpu",
+                     ["shirt", "skirt", "shirt2"], batch_size=2, max_frames=FRAMES)
     # garments of a batch share the body and nothing else: each drapes exactly as alone (they once
-    # sat 4 m apart, and float32 rounding far from the origin kept them from becoming static)
-    for solo, batched in zip(skirt_and_shirt, both):
+    # sat 4 m apart, and float32 rounding far from the origin kept them from becoming static), also
+    # when it moves on to another solve half way
+    for solo, batched in zip((shirt, skirt, shirt), out):
         assert (batched.label, batched.frames, batched.closing_frames) == (solo.label, solo.frames, solo.closing_frames)
         np.testing.assert_array_equal(batched.vertices, solo.vertices)
         assert batched.max_stitch_gap_cm < 0.5

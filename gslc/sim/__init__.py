@@ -10,7 +10,7 @@ or one of GarmentCode's failures (`result.LABELS`). See docs/simulation.md.
 """
 from __future__ import annotations
 
-import time
+import collections
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
@@ -56,9 +56,13 @@ def drape(mesh: BoxMesh, body: Body | None = None, config: SimConfig | None = No
 def drape_many(meshes: Sequence[BoxMesh | Exception], body: Body | None = None, config: SimConfig | None = None,
                device: str = "cpu", names: Sequence[str] | None = None, batch_size: int = 1,
                max_frames: int | None = None, progress: Callable | None = None) -> list[DrapeResult]:
-    """Drape many garments, `batch_size` of them at a time in one concatenated solve. An entry may
-    be an Exception (e.g. from lowering): it comes back as a `crashes` result, like a mesh the
-    solver cannot take."""
+    """Drape many garments, up to `batch_size` of them at a time in one concatenated solve. When
+    half of a solve's garments are done and more wait, the unfinished ones move on to a new solve
+    with waiting garments filling the freed places, so a garment that runs to the last frame does
+    not hold a whole batch's worth of the device to itself. Each garment drapes as it would alone
+    (on the CPU bit for bit; see BatchSolver.take). An entry may be an Exception (e.g. from
+    lowering): it comes back as a `crashes` result, like a mesh the solver cannot take.
+    `time_s` of a batched garment is the wall clock from its first solve to its end."""
     from .cloth import build_cloth, validate
 
     cfg = config or SimConfig()
@@ -66,21 +70,24 @@ def drape_many(meshes: Sequence[BoxMesh | Exception], body: Body | None = None, 
     names = list(names) if names is not None else [f"garment{i}" for i in range(len(meshes))]
     dev = resolve_device(device)
     results: list[DrapeResult | None] = [None] * len(meshes)
-    ready = []
+    waiting = collections.deque()
     for k, mesh in enumerate(meshes):
         problem = f"{type(mesh).__name__}: {mesh}" if isinstance(mesh, Exception) else validate(mesh)
         if problem is None:
             try:
-                ready.append((k, mesh, build_cloth(mesh, cfg.attachment_labels,
-                                                    sewing_attachment_labels=cfg.sewing_attachment_labels)))
+                waiting.append((k, mesh, build_cloth(mesh, cfg.attachment_labels,
+                                                     sewing_attachment_labels=cfg.sewing_attachment_labels), None))
                 continue
             except Exception as e:  # a mesh the constraint builder cannot take: report, don't raise
                 problem = f"building constraints: {type(e).__name__}: {e}"
         results[k] = _crashed(names[k], problem, dev, mesh)
-    for b in range(0, len(ready), max(1, batch_size)):
-        batch = ready[b:b + max(1, batch_size)]
-        for k, r in zip([k for k, _, _ in batch], _solve(batch, body, cfg, dev, names, max_frames, progress)):
-            results[k] = r
+    batch_size = max(1, batch_size)
+    running = []  # (index, mesh, cloth, Carried or None)
+    while waiting or running:
+        while waiting and len(running) < batch_size:
+            running.append(waiting.popleft())
+        running = _solve(running, body, cfg, dev, names, max_frames, progress, results,
+                         until_active=batch_size // 2 if waiting else 0)
     return results
 
 
@@ -91,24 +98,28 @@ def _crashed(name, problem, device, mesh=None) -> DrapeResult:
     return r
 
 
-def _solve(batch, body, cfg, device, names, max_frames, progress) -> list[DrapeResult]:
+def _solve(running, body, cfg, device, names, max_frames, progress, results, until_active):
+    """One solve of the `running` garments until at most `until_active` go on; the finished ones'
+    results go into `results`, the unfinished ones come back (with their state) to go on."""
     from .solver import BatchSolver
 
     try:
-        solver = BatchSolver([c for _, _, c in batch], body, cfg, device)
+        solver = BatchSolver([c for _, _, c, _ in running], body, cfg, device, [carry for *_, carry in running])
         solver.load()  # kernel compilation / module load: not part of a garment's time
-        t0 = time.perf_counter()
-        solver.run(max_frames=max_frames, progress=progress)
-        measured = solver.measure()
-        elapsed = time.perf_counter() - t0
-    except Exception as e:  # Warp or solver failure: every garment of the batch crashed
-        return [_crashed(names[k], f"simulation: {type(e).__name__}: {e}", device, m) for k, m, _ in batch]
-    out = []
-    for (k, mesh, cloth), state, m in zip(batch, solver.states, measured):
+        solver.run(max_frames=max_frames, progress=progress, until_active=until_active)
+        done = [g for g in range(len(running)) if not solver.h_active[g]]
+        measured = solver.measure(done)
+    except Exception as e:  # Warp or solver failure: every garment of the solve crashed
+        for k, m, _, _ in running:
+            results[k] = _crashed(names[k], f"simulation: {type(e).__name__}: {e}", device, m)
+        return []
+    for g, m in zip(done, measured):
+        k, mesh, cloth, _ = running[g]
+        state = solver.states[g]
         r = DrapeResult(names[k], False, SUCCESS, [state.failure] if state.failure else [], state.detail,
                         frames=state.frames, closing_frames=state.closing_frames, release_frame=state.release_frame,
-                        static=state.static, time_s=elapsed, device=device, n_vertices=mesh.n_vertices,
+                        static=state.static, time_s=state.time_s, device=device, n_vertices=mesh.n_vertices,
                         n_faces=mesh.n_faces, faces=np.asarray(mesh.faces), **m)
         classify(r, cfg, merged=len(cloth.seam_pairs) == 0)
-        out.append(r)
-    return out
+        results[k] = r
+    return [(k, mesh, cloth, solver.take(g)) for g, (k, mesh, cloth, _) in enumerate(running) if solver.h_active[g]]

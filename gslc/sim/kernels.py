@@ -490,14 +490,16 @@ def update_velocity(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], v: wp.array
 
 @wp.kernel
 def frame_stats(x: wp.array[wp.vec3], x_frame: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
-                lo: wp.vec3, hi: wp.vec3, static_threshold: float,
+                box_lo: wp.array[wp.vec3], box_hi: wp.array[wp.vec3], static_threshold: float,
                 stats: wp.array2d[float]):
     """Per garment: [0] vertices that moved more than `static_threshold` this frame, [1]
-    non-finite vertices, [2] vertices outside the box [lo, hi] around the body."""
+    non-finite vertices, [2] vertices outside garment g's box [box_lo[g], box_hi[g]] around the body."""
     i = wp.tid()
     g = vgar[i]
     p = x[i]
     if active[g] != 0:
+        lo = box_lo[g]
+        hi = box_hi[g]
         if wp.length(p - x_frame[i]) > static_threshold:
             wp.atomic_add(stats, g, 0, 1.0)
         if not wp.isfinite(p):

@@ -46,6 +46,23 @@ class GarmentState:
     static: bool = False
     failure: str | None = None
     detail: str = ""
+    started: float | None = None  # wall clock when the garment entered its first solve
+    time_s: float = 0.0  # wall clock from then to its finish
+
+
+# per-vertex arrays that carry a garment's motion from one frame to the next: what a garment moved
+# to a new batch takes with it (x_prev, x_frame and the candidate lists are rebuilt from x, the
+# Lagrange multipliers and stitch vias every substep or frame)
+PERSISTENT = ("x", "v", "near", "plane_p", "plane_n", "crevice", "last_x", "last_move", "plane_hold", "target_y")
+SWITCHES = ("h_gravity", "h_closing", "h_attach", "h_friction")
+
+
+@dataclass
+class Carried:
+    """A garment taken out of a solve unfinished (BatchSolver.take), to go on in another."""
+    state: GarmentState
+    switches: dict
+    arrays: dict
 
 
 def _wp(a, dtype, device):
@@ -53,7 +70,9 @@ def _wp(a, dtype, device):
 
 
 class BatchSolver:
-    def __init__(self, cloths: list[Cloth], body: Body, cfg: SimConfig, device: str = "cpu"):
+    def __init__(self, cloths: list[Cloth], body: Body, cfg: SimConfig, device: str = "cpu",
+                 carried: list[Carried | None] | None = None):
+        """`carried[g]`, where given, resumes garment g where BatchSolver.take left it."""
         self.cfg, self.device, self.cloths = cfg, device, cloths
         n = len(cloths)
         counts = np.array([c.n_vertices for c in cloths])
@@ -141,11 +160,9 @@ class BatchSolver:
         if 0 < len(sewing_faces) < len(body.faces):
             self.sewing_body = wp.Mesh(points=body_points, indices=_wp(sewing_faces.reshape(-1).astype(np.int32), int, d))
         self.through_arms = _wp(np.concatenate([c.through_arms for c in cloths]).astype(np.int32), int, d)
-        # "left the body's surroundings": 1 m beyond the body and the garments as placed
-        start = np.concatenate([c.positions for c in cloths])
-        lo = np.minimum(body.bounds[0], start.min(axis=0)) - 100.0
-        hi = np.maximum(body.bounds[1], start.max(axis=0)) + 100.0
-        self.box_lo, self.box_hi = wp.vec3(*lo), wp.vec3(*hi)
+        # "left the body's surroundings": 1 m beyond the body and the garment as placed
+        self.box_lo = _wp([np.minimum(body.bounds[0], c.positions.min(axis=0)) - 100.0 for c in cloths], wp.vec3, d)
+        self.box_hi = _wp([np.maximum(body.bounds[1], c.positions.max(axis=0)) + 100.0 for c in cloths], wp.vec3, d)
         # per-garment switches (host copies are the truth; uploaded when they change)
         self.h_active = np.ones(n, np.int32)
         self.h_gravity = np.zeros(n, np.float32)
@@ -161,6 +178,34 @@ class BatchSolver:
         self.states = [GarmentState(int(counts[g]), int(starts[g]), len(c.seam_pairs) > 0, bool(c.attached.any()))
                        for g, c in enumerate(cloths)]
         self.graph = None
+        for g, carry in enumerate(carried or []):
+            if carry is not None:
+                self._resume(g, carry)
+
+    def _resume(self, g: int, carry: Carried):
+        # the cloth BVHs were built over the garments' starting positions, as in a garment's first
+        # solve, and the refit at the next frame brings them to the carried ones: the same tree,
+        # so the same contact candidates in the same order (a garment's drape does not depend on
+        # which batches it went through)
+        a, b = self.starts[g], self.starts[g + 1]
+        for name in PERSISTENT:
+            arr = getattr(self, name)
+            values = arr.numpy()
+            values[a:b] = carry.arrays[name]
+            arr.assign(values)
+        x = self.x.numpy()
+        self.x_prev.assign(x)
+        self.x_frame.assign(x)
+        for name, value in carry.switches.items():
+            getattr(self, name)[g] = value
+        self.states[g] = carry.state
+        self._upload()
+
+    def take(self, g: int) -> Carried:
+        """Garment g's state, to go on in another solve."""
+        a, b = self.starts[g], self.starts[g + 1]
+        return Carried(self.states[g], {name: getattr(self, name)[g].item() for name in SWITCHES},
+                       {name: getattr(self, name).numpy()[a:b].copy() for name in PERSISTENT})
 
     # ------------------------------------------------------------ one frame
     def _launch_frame(self):
@@ -214,8 +259,8 @@ class BatchSolver:
                                              damping, math.exp(-cfg.closing_damping * dt), cfg.drag, cfg.max_speed, dt],
                       device=d)
         wp.launch(K.zero_stats, self.stats.shape, [self.stats], device=d)
-        wp.launch(K.frame_stats, n, [self.x, self.x_frame, self.vgar, self.active, self.box_lo,
-                                     self.box_hi, cfg.static_threshold, self.stats], device=d)
+        wp.launch(K.frame_stats, n, [self.x, self.x_frame, self.vgar, self.active, self.box_lo, self.box_hi,
+                                     cfg.static_threshold, self.stats], device=d)
         if len(self.seam.shape) and self.seam.shape[0]:
             wp.launch(K.stitch_gaps, self.seam.shape[0], [self.seam, self.x, self.vgar, self.stats], device=d)
 
@@ -239,36 +284,36 @@ class BatchSolver:
         self.friction.assign(self.h_friction)
 
     # ------------------------------------------------------------ the protocol
-    def run(self, max_frames: int | None = None, deadline: float | None = None, progress=None) -> float:
-        """Simulate until every garment is done; returns the wall-clock seconds."""
+    def run(self, max_frames: int | None = None, progress=None, until_active: int = 0) -> float:
+        """Simulate until no more than `until_active` garments are still going (by default: until
+        every garment is done); returns the wall-clock seconds. A garment stops at its own frame
+        `max_frames` and at its own wall-clock limit (cfg.max_time since it entered its first solve)."""
         cfg = self.cfg
         max_frames = cfg.max_frames if max_frames is None else max_frames
         t0 = time.perf_counter()
-        deadline = t0 + cfg.max_time if deadline is None else deadline
+        for s in self.states:
+            s.started = t0 if s.started is None else s.started
         frame = 0
-        while frame < max_frames and self.h_active.any():
+        while self.h_active.sum() > until_active:
             self.frame()
             frame += 1
             stats = self.stats.numpy()
+            now = time.perf_counter()
             changed = False
             for g, s in enumerate(self.states):
                 if self.h_active[g] == 0:
                     continue
-                changed |= self._advance(g, s, frame, stats[g])
+                changed |= self._advance(g, s, s.frames + 1, stats[g])
+                if self.h_active[g] and s.frames >= max_frames:
+                    changed |= self._finish(g, s, None, "")  # not static: classify says static_equilibrium
+                elif self.h_active[g] and now - s.started > cfg.max_time:
+                    changed |= self._finish(g, s, TIMEOUT, f"wall-clock limit {cfg.max_time:.0f} s")
+                if not self.h_active[g]:
+                    s.time_s = now - s.started
             if changed:
                 self._upload()
             if progress is not None:
                 progress(frame, int(self.h_active.sum()))
-            if time.perf_counter() > deadline:
-                for g, s in enumerate(self.states):
-                    if self.h_active[g]:
-                        s.failure, s.detail, s.frames = TIMEOUT, f"wall-clock limit {cfg.max_time:.0f} s", frame
-                        self.h_active[g] = 0
-                break
-        for g, s in enumerate(self.states):
-            if self.h_active[g]:
-                s.frames = frame
-                self.h_active[g] = 0
         wp.synchronize_device(self.device)
         return time.perf_counter() - t0
 
@@ -333,8 +378,8 @@ class BatchSolver:
         return torn_edges(self.x.numpy()[a:b], c.edges, c.edge_rest, self.cfg) <= self.cfg.explosion_edges * len(c.edges)
 
     # ------------------------------------------------------------ measurements
-    def measure(self) -> list[dict]:
-        """Final measurements of every garment."""
+    def measure(self, garments: list[int] | None = None) -> list[dict]:
+        """Final measurements of these garments (default: all)."""
         d = self.device
         n = len(self.cloths)
         self.refit()
@@ -351,7 +396,8 @@ class BatchSolver:
         sd = sd.numpy()
         bh, sh = body_hits.numpy(), self_hits.numpy()
         out = []
-        for g, c in enumerate(self.cloths):
+        for g in range(n) if garments is None else garments:
+            c = self.cloths[g]
             a, b = self.starts[g], self.starts[g + 1]
             xg = x[a:b]
             ln = np.linalg.norm(xg[c.edges[:, 0]] - xg[c.edges[:, 1]], axis=1)
