@@ -4,7 +4,7 @@ per solve (throughput). Prints one row per garment and a summary table (success 
 labels, median / p90 seconds per garment, garments per second).
 
     python bench/sim.py --device cuda                       # the 164 shared specs, sequential
-    python bench/sim.py --device cuda --batch 16 --mode batched
+    python bench/sim.py --device cuda --batch 82 --mode batched   # up to 82 garments per solve
     python bench/sim.py --device cpu --limit 4 --resolution 2   # a small CPU subset
 
 Inputs: the shared GarmentCode specs (../shared/data/garmentcode, encoded in memory) or, with
@@ -116,7 +116,8 @@ def main():
     ap.add_argument("--frames", type=int, default=None, help="frame limit (default: the protocol's 2400)")
     ap.add_argument("--only", nargs="*", default=[], help="shared specs of these names only (e.g. rand_07CP4LMJRJ)")
     ap.add_argument("--limit", type=int, default=None, help="first N garments only")
-    ap.add_argument("--batch", type=int, default=16, help="garments per solve in batched mode")
+    ap.add_argument("--batch", type=int, default=16,
+                    help="garments per solve in batched mode (refilled as they finish: gslc.sim.drape_many)")
     ap.add_argument("--mode", choices=("sequential", "batched", "both"), default="sequential")
     ap.add_argument("--json", help="write the per-garment reports and summaries here")
     ap.add_argument("--merge", action="store_true", help="lower with welded seams (default: unmerged, sewn)")
@@ -157,17 +158,18 @@ def main():
               f"{'gap mm':>6} {'pen mm':>6}")
         t = time.perf_counter()
         results = []
-        for b in range(0, len(meshes), batch):
-            part = drape_many(meshes[b:b + batch], body, cfg, device, names[b:b + batch], batch_size=batch,
-                              max_frames=args.frames)
-            for r in part:
-                print(f"{r.name[:24]:24} {r.n_vertices:6d} {r.label:24} {r.frames:6d} {r.time_s:7.2f} "
-                      f"{r.body_intersections:6d} {r.self_intersections:6d} {10 * r.max_stitch_gap_cm:6.1f} "
-                      f"{10 * r.max_penetration_cm:6.1f}", flush=True)
-            results += part
-            if args.json:  # after every solve: a run stopped at a time limit keeps what it finished
-                report["garments"][title] = [r.to_dict() for r in results]
+
+        def finished(k, r, title=title, results=results):
+            print(f"{r.name[:24]:24} {r.n_vertices:6d} {r.label:24} {r.frames:6d} {r.time_s:7.2f} "
+                  f"{r.body_intersections:6d} {r.self_intersections:6d} {10 * r.max_stitch_gap_cm:6.1f} "
+                  f"{10 * r.max_penetration_cm:6.1f}", flush=True)
+            results.append(r)
+            if args.json:  # after every garment: a run stopped at a time limit keeps what it finished
+                report["garments"][title] = [x.to_dict() for x in results]
+                report["partial_wall_s"] = time.perf_counter() - t
                 atomic_write_text(args.json, json.dumps(report, indent=1, default=float))
+
+        drape_many(meshes, body, cfg, device, names, batch_size=batch, max_frames=args.frames, on_result=finished)
         wall = time.perf_counter() - t
         report["summaries"].append(summary(title, results, wall))
         report["garments"][title] = [r.to_dict() for r in results]

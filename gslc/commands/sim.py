@@ -110,35 +110,35 @@ def run(name, args) -> int:
     config = sim.SimConfig().with_physical_gravity() if args.physical_gravity else sim.SimConfig()
     meshes = [_lower_file(f, args.resolution) for f in files]
     tty = sys.stderr.isatty() and not args.quiet
-    current = {"name": ""}
 
     def progress(frame, active):
         if tty and frame % 10 == 0:
-            sys.stderr.write(f"\r{current['name'][:40]:<40} frame {frame:5d}, {active} simulating")
+            label = stems[0] if len(files) == 1 else f"{len(files)} garments"
+            sys.stderr.write(f"\r{label[:40]:<40} frame {frame:5d}, {active} simulating")
             sys.stderr.flush()
 
     out_dir = Path(args.output)
-    results, t0 = [], time.perf_counter()
-    for b in range(0, len(files), args.batch):
-        part = slice(b, b + args.batch)
-        current["name"] = stems[b] if args.batch == 1 else f"garments {b + 1}-{min(b + args.batch, len(files))}"
-        batch = sim.drape_many(meshes[part], body, config, device, stems[part], batch_size=args.batch,
-                               max_frames=args.frames, progress=progress)
+    t0, write_errors = time.perf_counter(), []
+
+    def finished(k, r):  # write each garment's outputs as soon as it is done
         if tty:
             sys.stderr.write("\r" + " " * 70 + "\r")
-        for mesh, r in zip(meshes[part], batch):
-            try:
-                if r.vertices is not None:
-                    atomic_write_bytes(out_dir / f"{r.name}.{args.format}",
-                                       _mesh_bytes(replace(mesh, vertices=r.vertices), args.format, r))
-                atomic_write_text(out_dir / f"{r.name}.sim.json", json.dumps(r.to_dict(), indent=1) + "\n")
-            except OSError as e:
-                print(f"gslc sim: cannot write {e.filename or out_dir}: {e.strerror or e}", file=sys.stderr)
-                return 2
-            if not args.quiet:
-                more = f" ({r.detail})" if r.detail else ""
-                print(f"{r.name}: {r.label} after {r.frames} frames, {r.time_s:.1f} s{more}", file=sys.stderr)
-            results.append(r)
+        try:
+            if r.vertices is not None:
+                atomic_write_bytes(out_dir / f"{r.name}.{args.format}",
+                                   _mesh_bytes(replace(meshes[k], vertices=r.vertices), args.format, r))
+            atomic_write_text(out_dir / f"{r.name}.sim.json", json.dumps(r.to_dict(), indent=1) + "\n")
+        except OSError as e:
+            write_errors.append(f"cannot write {e.filename or out_dir}: {e.strerror or e}")
+        if not args.quiet:
+            more = f" ({r.detail})" if r.detail else ""
+            print(f"{r.name}: {r.label} after {r.frames} frames, {r.time_s:.1f} s{more}", file=sys.stderr)
+
+    results = sim.drape_many(meshes, body, config, device, stems, batch_size=args.batch,
+                             max_frames=args.frames, progress=progress, on_result=finished)
+    if write_errors:
+        print(f"gslc sim: {write_errors[0]}", file=sys.stderr)
+        return 2
     if len(files) > 1:
         table = _summary(results)
         print(table)

@@ -55,14 +55,17 @@ def drape(mesh: BoxMesh, body: Body | None = None, config: SimConfig | None = No
 
 def drape_many(meshes: Sequence[BoxMesh | Exception], body: Body | None = None, config: SimConfig | None = None,
                device: str = "cpu", names: Sequence[str] | None = None, batch_size: int = 1,
-               max_frames: int | None = None, progress: Callable | None = None) -> list[DrapeResult]:
+               max_frames: int | None = None, progress: Callable | None = None,
+               on_result: Callable[[int, DrapeResult], None] | None = None) -> list[DrapeResult]:
     """Drape many garments, up to `batch_size` of them at a time in one concatenated solve. When
     half of a solve's garments are done and more wait, the unfinished ones move on to a new solve
     with waiting garments filling the freed places, so a garment that runs to the last frame does
     not hold a whole batch's worth of the device to itself. Each garment drapes as it would alone
     (on the CPU bit for bit; see BatchSolver.take). An entry may be an Exception (e.g. from
     lowering): it comes back as a `crashes` result, like a mesh the solver cannot take.
-    `time_s` of a batched garment is the wall clock from its first solve to its end."""
+    `time_s` of a batched garment is the wall clock from its first solve to its end.
+    `on_result(index, result)` is called as each garment finishes (in the order they finish), so a
+    caller can write outputs as they come."""
     from .cloth import build_cloth, validate
 
     cfg = config or SimConfig()
@@ -70,6 +73,12 @@ def drape_many(meshes: Sequence[BoxMesh | Exception], body: Body | None = None, 
     names = list(names) if names is not None else [f"garment{i}" for i in range(len(meshes))]
     dev = resolve_device(device)
     results: list[DrapeResult | None] = [None] * len(meshes)
+
+    def deliver(k: int, r: DrapeResult):
+        results[k] = r
+        if on_result is not None:
+            on_result(k, r)
+
     waiting = collections.deque()
     for k, mesh in enumerate(meshes):
         problem = f"{type(mesh).__name__}: {mesh}" if isinstance(mesh, Exception) else validate(mesh)
@@ -80,13 +89,13 @@ def drape_many(meshes: Sequence[BoxMesh | Exception], body: Body | None = None, 
                 continue
             except Exception as e:  # a mesh the constraint builder cannot take: report, don't raise
                 problem = f"building constraints: {type(e).__name__}: {e}"
-        results[k] = _crashed(names[k], problem, dev, mesh)
+        deliver(k, _crashed(names[k], problem, dev, mesh))
     batch_size = max(1, batch_size)
     running = []  # (index, mesh, cloth, Carried or None)
     while waiting or running:
         while waiting and len(running) < batch_size:
             running.append(waiting.popleft())
-        running = _solve(running, body, cfg, dev, names, max_frames, progress, results,
+        running = _solve(running, body, cfg, dev, names, max_frames, progress, deliver,
                          until_active=batch_size // 2 if waiting else 0)
     return results
 
@@ -98,9 +107,9 @@ def _crashed(name, problem, device, mesh=None) -> DrapeResult:
     return r
 
 
-def _solve(running, body, cfg, device, names, max_frames, progress, results, until_active):
+def _solve(running, body, cfg, device, names, max_frames, progress, deliver, until_active):
     """One solve of the `running` garments until at most `until_active` go on; the finished ones'
-    results go into `results`, the unfinished ones come back (with their state) to go on."""
+    results go to `deliver(index, result)`, the unfinished ones come back (with their state) to go on."""
     from .solver import BatchSolver
 
     try:
@@ -111,7 +120,7 @@ def _solve(running, body, cfg, device, names, max_frames, progress, results, unt
         measured = solver.measure(done)
     except Exception as e:  # Warp or solver failure: every garment of the solve crashed
         for k, m, _, _ in running:
-            results[k] = _crashed(names[k], f"simulation: {type(e).__name__}: {e}", device, m)
+            deliver(k, _crashed(names[k], f"simulation: {type(e).__name__}: {e}", device, m))
         return []
     for g, m in zip(done, measured):
         k, mesh, cloth, _ = running[g]
@@ -121,5 +130,5 @@ def _solve(running, body, cfg, device, names, max_frames, progress, results, unt
                         static=state.static, time_s=state.time_s, device=device, n_vertices=mesh.n_vertices,
                         n_faces=mesh.n_faces, faces=np.asarray(mesh.faces), **m)
         classify(r, cfg, merged=len(cloth.seam_pairs) == 0)
-        results[k] = r
+        deliver(k, r)
     return [(k, mesh, cloth, solver.take(g)) for g, (k, mesh, cloth, _) in enumerate(running) if solver.h_active[g]]
