@@ -72,18 +72,21 @@ def pct(xs, q):
 def summary(title, results, wall):
     n = len(results)
     ok = sum(r.success for r in results)
+    gc_ok = sum(r.garmentcode_success for r in results)
     labels = collections.Counter(r.label for r in results if not r.success)
     times = [r.time_s for r in results if r.frames > 0]
     frames = [r.frames for r in results if r.frames > 0]
     print(f"\n{title}")
-    print("| garments | success | failures | median s/garment | p90 s/garment | median frames | wall s | garments/s |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| garments | success | by GarmentCode's labels | failures | median s/garment | p90 s/garment | median frames "
+          "| wall s | garments/s |")
+    print("|---|---|---|---|---|---|---|---|---|")
     fails = ", ".join(f"{k} {v}" for k, v in labels.most_common()) or "none"
-    print(f"| {n} | {ok}/{n} ({100 * ok / max(n, 1):.1f}%) | {fails} | {statistics.median(times) if times else 0:.2f} | "
-          f"{pct(times, 90):.2f} | {statistics.median(frames) if frames else 0:.0f} | {wall:.1f} | {n / wall:.2f} |")
-    return dict(title=title, n=n, success=ok, failures=dict(labels), median_s=statistics.median(times) if times else None,
-                p90_s=pct(times, 90), median_frames=statistics.median(frames) if frames else None, wall_s=wall,
-                garments_per_s=n / wall)
+    print(f"| {n} | {ok}/{n} ({100 * ok / max(n, 1):.1f}%) | {gc_ok}/{n} ({100 * gc_ok / max(n, 1):.1f}%) | {fails} | "
+          f"{statistics.median(times) if times else 0:.2f} | {pct(times, 90):.2f} | "
+          f"{statistics.median(frames) if frames else 0:.0f} | {wall:.1f} | {n / wall:.2f} |")
+    return dict(title=title, n=n, success=ok, garmentcode_success=gc_ok, failures=dict(labels),
+                median_s=statistics.median(times) if times else None, p90_s=pct(times, 90),
+                median_frames=statistics.median(frames) if frames else None, wall_s=wall, garments_per_s=n / wall)
 
 
 def config_with(cfg, overrides: list[str]):

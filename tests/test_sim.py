@@ -441,6 +441,23 @@ def test_broken_garment_returns_a_failure_label(mean_all):
     assert r.failures and r.label == r.failures[0]
 
 
+def test_garmentcode_success_excuses_only_the_stricter_checks():
+    from gslc.sim.result import DrapeResult, classify
+
+    def classified(**fields):
+        r = DrapeResult("g", False, "success", n_edges=1000, **fields)
+        classify(r, CFG, merged=False)
+        return r
+
+    open_seam = classified(static=True, max_stitch_gap_cm=2.0)
+    assert (open_seam.label, open_seam.success, open_seam.garmentcode_success) == ("stitches_open", False, True)
+    unsettled = classified(static=False, max_stitch_gap_cm=2.0)  # stitches_open first, but never static either
+    assert (unsettled.label, unsettled.garmentcode_success) == ("stitches_open", False)
+    tangled = classified(static=True, self_intersections=CFG.max_self_intersections + 1)
+    assert not tangled.garmentcode_success and tangled.to_dict()["garmentcode_success"] is False
+    assert classified(static=True).garmentcode_success
+
+
 def test_unsimulatable_inputs_come_back_as_crashes(mean_all):
     m = tube()
     empty = replace(m, faces=np.zeros((0, 3), dtype=np.int64), face_rest=np.zeros((0, 3, 2)))

@@ -20,6 +20,9 @@ STITCHES_OPEN = "stitches_open"  # sewn vertices still apart at the end (unmerge
 FELL_OFF = "fell_off"  # the garment slid down the body after sewing (e.g. a top caught at the feet)
 LABELS = (SUCCESS, STATIC_EQUILIBRIUM, BODY_INTERSECTION, SELF_INTERSECTION, CRASHES, TIMEOUT, NAN, EXPLOSION,
           STITCHES_OPEN, FELL_OFF)
+# gslc's own checks, beyond GarmentCode's taxonomy: its simulator labels neither a seam left open
+# nor a garment that slid down the body (its 99.2 % counts such drapes as successes)
+STRICTER_THAN_GARMENTCODE = (STITCHES_OPEN, FELL_OFF)
 # when several failures apply, `label` is the first of them in this order
 PRECEDENCE = (CRASHES, NAN, EXPLOSION, TIMEOUT, STITCHES_OPEN, FELL_OFF, STATIC_EQUILIBRIUM, BODY_INTERSECTION,
               SELF_INTERSECTION)
@@ -119,7 +122,7 @@ class DrapeResult:
     closing_frames: int = 0  # frames with gravity off while the stitches closed
     release_frame: int | None = None  # when attachments were let go (None: nothing attached)
     static: bool = False
-    time_s: float = 0.0  # wall-clock of the solve (shared by a batch: its total)
+    time_s: float = 0.0  # wall clock from the garment's first solve to its end (a batch's garments share it)
     device: str = ""
     n_vertices: int = 0
     n_faces: int = 0
@@ -138,8 +141,14 @@ class DrapeResult:
     vertices: np.ndarray | None = field(default=None, repr=False)  # (V, 3) draped positions, cm
     faces: np.ndarray | None = field(default=None, repr=False)
 
+    @property
+    def garmentcode_success(self) -> bool:
+        """Success by GarmentCode's labels alone: every failure is one of gslc's stricter checks."""
+        return all(f in STRICTER_THAN_GARMENTCODE for f in self.failures)
+
     def to_dict(self) -> dict:
         d = asdict(self)
+        d["garmentcode_success"] = self.garmentcode_success
         d.pop("vertices")
         d.pop("faces")
         return d
