@@ -73,6 +73,12 @@ class SimConfig:
     # load_body(..., segmentation=...)); () turns it off
     sewing_ignores: tuple[str, ...] = ARMS
     closing_friction: float = 0.1  # while the stitches close, so seams slide over shoulders
+    # after sewing, while a seam is still more than max_stitch_gap open: the stiff stitches then pull
+    # the panels around the limb, and full friction pins the panel whose seam edge landed first
+    # (a sleeve's front edge dragged 6 cm round the upper arm, its first rows stretched 5–7×, the
+    # seam left 1.4 cm open: rand_JKUUHCLRR6 at 1 cm); full friction once every seam is closed.
+    # `friction` turns it off
+    open_seam_friction: float = 0.1
     # GarmentCode's dynamics as its simulator runs them: it sets Warp's gravity (0, -9.81, 0) and
     # its global damping (0.25, 0, 25) in a scene measured in centimetres, so its garments fall at
     # 9.81 cm/s² (1 % of g) under quadratic drag and never move faster than 25 cm/s. Its draping

@@ -349,21 +349,25 @@ class BatchSolver:
                     ty = self.target_y.numpy().copy()
                     ty[a:b] = self.x.numpy()[a:b, 1]
                     self.target_y.assign(ty)
-                self.h_closing[g], self.h_gravity[g], self.h_friction[g] = 0, 1.0, cfg.friction
+                self.h_closing[g], self.h_gravity[g] = 0, 1.0
+                self.h_friction[g] = cfg.friction if gap <= cfg.max_stitch_gap else cfg.open_seam_friction
                 self.h_attach[g] = 1 if s.has_attachments else 0
                 return True
             return False
         gravity_frames = frame - s.closing_frames
+        changed = False
+        if self.h_friction[g] != cfg.friction and gap <= cfg.max_stitch_gap:
+            self.h_friction[g], changed = cfg.friction, True  # every seam closed: full friction from now on
         if s.phase == "held":
             if frame >= cfg.attachment_frames or (still and gravity_frames >= 30):
                 s.phase, s.release_frame = "free", frame
                 self.h_attach[g] = 0
                 return True
-            return False
+            return changed
         if still and gravity_frames >= 30 and (s.release_frame is None or frame - s.release_frame >= 10):
             s.static = True
             return self._finish(g, s, None, "")
-        return False
+        return changed
 
     def _finish(self, g, s, failure, detail) -> bool:
         s.failure, s.phase = failure, "done"
