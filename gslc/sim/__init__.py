@@ -131,4 +131,5 @@ def _solve(running, body, cfg, device, names, max_frames, progress, deliver, unt
                         n_faces=mesh.n_faces, faces=np.asarray(mesh.faces), **m)
         classify(r, cfg, merged=len(cloth.seam_pairs) == 0)
         deliver(k, r)
-    return [(k, mesh, cloth, solver.take(g)) for g, (k, mesh, cloth, _) in enumerate(running) if solver.h_active[g]]
+    going = [g for g in range(len(running)) if solver.h_active[g]]
+    return [(*running[g][:3], carry) for g, carry in zip(going, solver.take(going))]

@@ -178,34 +178,35 @@ class BatchSolver:
         self.states = [GarmentState(int(counts[g]), int(starts[g]), len(c.seam_pairs) > 0, bool(c.attached.any()))
                        for g, c in enumerate(cloths)]
         self.graph = None
-        for g, carry in enumerate(carried or []):
-            if carry is not None:
-                self._resume(g, carry)
+        if carried and any(c is not None for c in carried):
+            self._resume(carried)
 
-    def _resume(self, g: int, carry: Carried):
+    def _resume(self, carried: list[Carried | None]):
         # the cloth BVHs were built over the garments' starting positions, as in a garment's first
         # solve, and the refit at the next frame brings them to the carried ones: the same tree,
         # so the same contact candidates in the same order (a garment's drape does not depend on
-        # which batches it went through)
-        a, b = self.starts[g], self.starts[g + 1]
+        # which batches it went through). One download and upload per array for all garments.
+        resumed = [(g, c) for g, c in enumerate(carried) if c is not None]
         for name in PERSISTENT:
             arr = getattr(self, name)
             values = arr.numpy()
-            values[a:b] = carry.arrays[name]
+            for g, carry in resumed:
+                values[self.starts[g]:self.starts[g + 1]] = carry.arrays[name]
             arr.assign(values)
-        x = self.x.numpy()
-        self.x_prev.assign(x)
-        self.x_frame.assign(x)
-        for name, value in carry.switches.items():
-            getattr(self, name)[g] = value
-        self.states[g] = carry.state
+        self.x_prev.assign(self.x)
+        self.x_frame.assign(self.x)
+        for g, carry in resumed:
+            for name, value in carry.switches.items():
+                getattr(self, name)[g] = value
+            self.states[g] = carry.state
         self._upload()
 
-    def take(self, g: int) -> Carried:
-        """Garment g's state, to go on in another solve."""
-        a, b = self.starts[g], self.starts[g + 1]
-        return Carried(self.states[g], {name: getattr(self, name)[g].item() for name in SWITCHES},
-                       {name: getattr(self, name).numpy()[a:b].copy() for name in PERSISTENT})
+    def take(self, garments: list[int]) -> list[Carried]:
+        """These garments' states, to go on in another solve (one download per array)."""
+        values = {name: getattr(self, name).numpy() for name in PERSISTENT}
+        return [Carried(self.states[g], {name: getattr(self, name)[g].item() for name in SWITCHES},
+                        {name: v[self.starts[g]:self.starts[g + 1]].copy() for name, v in values.items()})
+                for g in garments]
 
     # ------------------------------------------------------------ one frame
     def _launch_frame(self):
