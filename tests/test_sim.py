@@ -522,6 +522,17 @@ def test_cli_sim_usage_errors(tmp_path, capsys):
     assert main(["sim", str(SHIRT), "-o", str(tmp_path), "--body", str(tmp_path / "nobody.obj")]) == 2
 
 
+def test_cli_sim_stops_when_it_cannot_write(tmp_path, capsys):
+    from gslc.cli import main
+
+    blocker = tmp_path / "out"
+    blocker.write_text("a file where the output folder should be")
+    rc = main(["sim", str(SHIRT), str(SKIRT), "-o", str(blocker), "--resolution", "4", "--frames", "3", "-q"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "gslc sim: cannot write" in err and "Traceback" not in err
+    assert blocker.read_text() == "a file where the output folder should be"
+
+
 # ---------------------------------------------------------------- GPU
 
 @pytest.mark.gpu

@@ -118,7 +118,7 @@ def run(name, args) -> int:
             sys.stderr.flush()
 
     out_dir = Path(args.output)
-    t0, write_errors = time.perf_counter(), []
+    t0 = time.perf_counter()
 
     def finished(k, r):  # write each garment's outputs as soon as it is done
         if tty:
@@ -128,16 +128,17 @@ def run(name, args) -> int:
                 atomic_write_bytes(out_dir / f"{r.name}.{args.format}",
                                    _mesh_bytes(replace(meshes[k], vertices=r.vertices), args.format, r))
             atomic_write_text(out_dir / f"{r.name}.sim.json", json.dumps(r.to_dict(), indent=1) + "\n")
-        except OSError as e:
-            write_errors.append(f"cannot write {e.filename or out_dir}: {e.strerror or e}")
+        except OSError as e:  # stops the run: no point simulating what cannot be written
+            raise _CannotWrite(f"cannot write {e.filename or out_dir}: {e.strerror or e}") from None
         if not args.quiet:
             more = f" ({r.detail})" if r.detail else ""
             print(f"{r.name}: {r.label} after {r.frames} frames, {r.time_s:.1f} s{more}", file=sys.stderr)
 
-    results = sim.drape_many(meshes, body, config, device, stems, batch_size=args.batch,
-                             max_frames=args.frames, progress=progress, on_result=finished)
-    if write_errors:
-        print(f"gslc sim: {write_errors[0]}", file=sys.stderr)
+    try:
+        results = sim.drape_many(meshes, body, config, device, stems, batch_size=args.batch,
+                                 max_frames=args.frames, progress=progress, on_result=finished)
+    except _CannotWrite as e:
+        print(f"gslc sim: {e}", file=sys.stderr)
         return 2
     if len(files) > 1:
         table = _summary(results)
@@ -152,6 +153,10 @@ def run(name, args) -> int:
             print(f"gslc sim: cannot write {e.filename or out_dir}: {e.strerror or e}", file=sys.stderr)
             return 2
     return 0 if all(r.success for r in results) else 1
+
+
+class _CannotWrite(Exception):
+    pass
 
 
 def _mesh_bytes(mesh, fmt, r) -> bytes:
