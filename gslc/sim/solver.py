@@ -33,7 +33,6 @@ def torn_edges(x: np.ndarray, edges: np.ndarray, rest: np.ndarray, cfg: SimConfi
 @dataclass
 class GarmentState:
     n_vertices: int
-    start: int  # first vertex in the batch arrays
     has_seams: bool
     has_attachments: bool
     phase: str = "closing"  # closing → held (attachments on) → free → done
@@ -175,7 +174,7 @@ class BatchSolver:
         self.attach_on = _wp(self.h_attach, int, d)
         self.friction = _wp(self.h_friction, float, d)
         self.stats = wp.zeros((n, 4), dtype=float, device=d)
-        self.states = [GarmentState(int(counts[g]), int(starts[g]), len(c.seam_pairs) > 0, bool(c.attached.any()))
+        self.states = [GarmentState(int(counts[g]), len(c.seam_pairs) > 0, bool(c.attached.any()))
                        for g, c in enumerate(cloths)]
         self.graph = None
         if carried and any(c is not None for c in carried):
