@@ -2,7 +2,8 @@
 four edits — panel scaling (0.8×, 1.2×), curve adjustment (sleeve Bézier/arc curvature ×1.5),
 component removal (sleeves and cuffs), sleeve spread (+10 cm) — each edited pattern linted and
 lowered to a box mesh at 1 cm; with --sim also draped on GarmentCode's mean_all (the body the
-garments were made for, with its segmentation; CPU, lowered at 3 cm, at most 1200 frames). With
+garments were made for, with its segmentation; CPU, lowered at 3 cm, the protocol's 2,400 frames at
+most; each failed drape is named on stderr). With
 --sim --drapable the garments are the first ones whose unedited pattern drapes, so the table says
 whether editing keeps a garment drapable (the paper edits patterns that drape). Prints a table.
 
@@ -22,7 +23,7 @@ from gslc.lint import lint_text
 from gslc.lower import lower
 from gslc.quantize import quantize
 
-SIM_RESOLUTION, SIM_FRAMES = 3.0, 1200  # --sim: cm, frame cap
+SIM_RESOLUTION = 3.0  # --sim: cm (the protocol's 1 cm is GPU-sized)
 
 EDITS = {
     "none (reference)": [],
@@ -47,8 +48,8 @@ def main(n: int = 12, sim: bool = False, drapable: bool = False):
         bodies = SHARED / "bodies"
         body = load_body(bodies / "mean_all.obj", segmentation=bodies / "ggg_body_segmentation.json")
 
-        def drape_sim(name, g):  # coarse and capped: a CPU-sized drape
-            return drape(lower(g, SIM_RESOLUTION, merge=False), body, max_frames=SIM_FRAMES, name=name)
+        def drape_sim(name, g):  # coarse: a CPU-sized drape
+            return drape(lower(g, SIM_RESOLUTION, merge=False), body, name=name)
 
     if drapable:
         garments, tried = [], 0
@@ -89,6 +90,8 @@ def main(n: int = 12, sim: bool = False, drapable: bool = False):
             if drape_sim is not None:
                 r = drape_sim(name, g2)
                 draped += r.success
+                if not r.success:
+                    print(f"  {name}: {label}: {r.label} at frame {r.frames}", file=sys.stderr)
                 labels[r.label] = labels.get(r.label, 0) + 1
         med = sorted(verts)[len(verts) // 2] if verts else 0
         row = f"| {label} | {edited}/{len(garments)} | {clean}/{edited} | {lowered}/{clean} | {med} |"
