@@ -2,17 +2,23 @@
 four edits — panel scaling (0.8×, 1.2×), curve adjustment (sleeve Bézier/arc curvature ×1.5),
 component removal (sleeves and cuffs), sleeve spread (+10 cm) — each edited pattern linted and
 lowered to a box mesh at 1 cm; with --sim also draped on GarmentCode's mean_all (the body the
-garments were made for, with its segmentation; CPU, lowered at 3 cm, the protocol's 2,400 frames at
-most; each failed drape is named on stderr). With
---sim --drapable the garments are the first ones whose unedited pattern drapes, so the table says
-whether editing keeps a garment drapable (the paper edits patterns that drape). Prints a table.
+garments were made for, with its segmentation; lowered at --resolution, 3 cm by default, a
+CPU-sized drape; the protocol's 1 cm with --device cuda; at most the protocol's 2,400 frames;
+each failed drape is named on stderr). With --sim --drapable the garments are the first ones
+whose unedited pattern drapes, so the table says whether editing keeps a garment drapable (the
+paper edits patterns that drape). Prints a table.
 
-    python bench/edit.py [GARMENTS=12] [--sim [--drapable]]
+    python bench/edit.py [GARMENTS=12] [--sim [--drapable]] [--resolution CM] [--device cuda]
+    python bench/edit.py 10 --sim --drapable --resolution 1 --device cuda \
+        --garments device/garments --body device/data/mean_all.obj \
+        --segmentation device/data/ggg_body_segmentation.json     # where ../shared is not there
 """
 from __future__ import annotations
 
+import argparse
 import sys
 import time
+from pathlib import Path
 
 from _data import SHARED, machine, specs
 
@@ -22,8 +28,6 @@ from gslc.edit import apply_edits, parse_edit
 from gslc.lint import lint_text
 from gslc.lower import lower
 from gslc.quantize import quantize
-
-SIM_RESOLUTION = 3.0  # --sim: cm (the protocol's 1 cm is GPU-sized)
 
 EDITS = {
     "none (reference)": [],
@@ -35,21 +39,31 @@ EDITS = {
 }
 
 
-def main(n: int = 12, sim: bool = False, drapable: bool = False):
-    sleeved = []
-    for name, spec in specs():
-        g, _ = encode(spec)
-        if sum("sleeve" in p.name for p in g.panels) >= 2:
-            sleeved.append((name, g))
+def garments_from(folder: str | None):
+    """(name, Garment) of the shared specs, or of the GSL documents in `folder`."""
+    if folder is None:
+        return [(name, encode(spec)[0]) for name, spec in specs()]
+    from gslc.parse import read_file
+
+    # in the shared specs' order (sampled rand_* first, then patterns/), so both pick the same garments
+    files = sorted(Path(folder).glob("*.gsl.json"), key=lambda f: (not f.name.startswith("rand_"), f.name))
+    return [(f.name.removesuffix(".gsl.json"), read_file(f).garment) for f in files]
+
+
+def main(n: int = 12, sim: bool = False, drapable: bool = False, resolution: float = 3.0, device: str = "cpu",
+         folder: str | None = None, body_path: str | None = None, segmentation: str | None = None):
+    sleeved = [(name, g) for name, g in garments_from(folder)
+               if g is not None and sum("sleeve" in p.name for p in g.panels) >= 2]
     drape_sim = None
     if sim:
         from gslc.sim import drape, load_body
 
         bodies = SHARED / "bodies"
-        body = load_body(bodies / "mean_all.obj", segmentation=bodies / "ggg_body_segmentation.json")
+        body = load_body(body_path or bodies / "mean_all.obj",
+                         segmentation=segmentation or bodies / "ggg_body_segmentation.json")
 
-        def drape_sim(name, g):  # coarse: a CPU-sized drape
-            return drape(lower(g, SIM_RESOLUTION, merge=False), body, name=name)
+        def drape_sim(name, g):
+            return drape(lower(g, resolution, merge=False), body, device=device, name=name)
 
     if drapable:
         garments, tried = [], 0
@@ -62,7 +76,9 @@ def main(n: int = 12, sim: bool = False, drapable: bool = False):
         print(f"{len(garments)} of the first {tried} shared garments with sleeves drape unedited")
     else:
         garments = sleeved[:n]
-    print(f"{len(garments)} shared garments with sleeves × {len(EDITS)} edits; {machine()}")
+    print(f"{len(garments)} shared garments with sleeves × {len(EDITS)} edits; {machine()}"
+          + (f"; drapes at {resolution:g} cm on {device}" if sim else ""))
+    print("garments:", " ".join(name for name, _ in garments))
     print("| edit | edited | lint clean | lowered | median vertices |" + (" draped |" if sim else ""))
     print("|---|---|---|---|---|" + ("---|" if sim else ""))
     t0 = time.perf_counter()
@@ -101,7 +117,16 @@ def main(n: int = 12, sim: bool = False, drapable: bool = False):
 
 
 if __name__ == "__main__":
-    args = [a for a in sys.argv[1:] if not a.startswith("--")]
-    if "--drapable" in sys.argv and "--sim" not in sys.argv:
-        sys.exit("--drapable needs --sim")
-    main(int(args[0]) if args else 12, "--sim" in sys.argv, "--drapable" in sys.argv)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("garments", nargs="?", type=int, default=12, help="how many garments with sleeves")
+    ap.add_argument("--sim", action="store_true", help="also drape every edited pattern")
+    ap.add_argument("--drapable", action="store_true", help="only garments whose unedited pattern drapes")
+    ap.add_argument("--resolution", type=float, default=3.0, help="cm, for the drapes (lowering for lint: 1 cm)")
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--garments", dest="folder", help="a folder of GSL documents (default: the shared specs)")
+    ap.add_argument("--body", help="default: the shared mean_all.obj")
+    ap.add_argument("--segmentation", help="default: the shared ggg_body_segmentation.json")
+    a = ap.parse_args()
+    if a.drapable and not a.sim:
+        ap.error("--drapable needs --sim")
+    main(a.garments, a.sim, a.drapable, a.resolution, a.device, a.folder, a.body, a.segmentation)

@@ -5,6 +5,7 @@
 #   bench/sim_device.sh prepare     # here: fills the ignored folder device/ (see below)
 #   bench/sim_device.sh install     # there: unpacks warp-lang and the small wheels into /tmp/site
 #   bench/sim_device.sh bench ARGS  # there: PYTHONPATH=/tmp/site python bench/sim.py ARGS
+#   bench/sim_device.sh edit ARGS   # there: the same for bench/edit.py (e.g. 10 --sim --drapable --resolution 1 --device cuda)
 #
 # device/ holds: w1/, w2/ (the installed warp-lang version without its examples and tests, xz-compressed and split
 # in two parts of < 50 MB, since one call carries at most 64 MiB: carry w1 in one call and w2 in
@@ -56,6 +57,11 @@ EOF
     PYTHONPATH=/tmp/site:. PYTHONUNBUFFERED=1 python3 bench/sim.py --garments device/garments \
       --body device/data/mean_all.obj --segmentation device/data/ggg_body_segmentation.json "$@"
     ;;
+  edit)
+    shift
+    PYTHONPATH=/tmp/site:. PYTHONUNBUFFERED=1 python3 bench/edit.py --garments device/garments \
+      --body device/data/mean_all.obj --segmentation device/data/ggg_body_segmentation.json "$@"
+    ;;
   *)
-    sed -n '2,14p' "$0"; exit 2 ;;
+    sed -n '2,13p' "$0"; exit 2 ;;
 esac
