@@ -4,9 +4,10 @@ component removal (sleeves and cuffs), sleeve spread (+10 cm) — each edited pa
 lowered to a box mesh at 1 cm; with --sim also draped on GarmentCode's mean_all (the body the
 garments were made for, with its segmentation; lowered at --resolution, 3 cm by default, a
 CPU-sized drape; the protocol's 1 cm with --device cuda; at most the protocol's 2,400 frames;
-each failed drape is named on stderr). With --sim --drapable the garments are the first ones
-whose unedited pattern drapes, so the table says whether editing keeps a garment drapable (the
-paper edits patterns that drape). Prints a table.
+each failed drape is named on stderr; the last column counts successes by GarmentCode's labels
+alone, as the paper's simulator gives them: DrapeResult.garmentcode_success). With --sim
+--drapable the garments are the first ones whose unedited pattern drapes, so the table says
+whether editing keeps a garment drapable (the paper edits patterns that drape). Prints a table.
 
     python bench/edit.py [GARMENTS=12] [--sim [--drapable]] [--resolution CM] [--device cuda]
     python bench/edit.py 10 --sim --drapable --resolution 1 --device cuda \
@@ -79,11 +80,11 @@ def main(n: int = 12, sim: bool = False, drapable: bool = False, resolution: flo
     print(f"{len(garments)} shared garments with sleeves × {len(EDITS)} edits; {machine()}"
           + (f"; drapes at {resolution:g} cm on {device}" if sim else ""))
     print("garments:", " ".join(name for name, _ in garments))
-    print("| edit | edited | lint clean | lowered | median vertices |" + (" draped |" if sim else ""))
-    print("|---|---|---|---|---|" + ("---|" if sim else ""))
+    print("| edit | edited | lint clean | lowered | median vertices |" + (" draped | by GarmentCode's labels |" if sim else ""))
+    print("|---|---|---|---|---|" + ("---|---|" if sim else ""))
     t0 = time.perf_counter()
     for label, ops in EDITS.items():
-        edited = clean = lowered = draped = 0
+        edited = clean = lowered = draped = draped_gc = 0
         verts, labels = [], {}
         for name, g in garments:
             try:
@@ -106,12 +107,13 @@ def main(n: int = 12, sim: bool = False, drapable: bool = False, resolution: flo
             if drape_sim is not None:
                 r = drape_sim(name, g2)
                 draped += r.success
+                draped_gc += r.garmentcode_success
                 if not r.success:
-                    print(f"  {name}: {label}: {r.label} at frame {r.frames}", file=sys.stderr)
+                    print(f"  {name}: {label}: {', '.join(r.failures)} at frame {r.frames}", file=sys.stderr)
                 labels[r.label] = labels.get(r.label, 0) + 1
         med = sorted(verts)[len(verts) // 2] if verts else 0
         row = f"| {label} | {edited}/{len(garments)} | {clean}/{edited} | {lowered}/{clean} | {med} |"
-        print(row + (f" {draped}/{lowered} ({', '.join(f'{k} {v}' for k, v in sorted(labels.items()))}) |"
+        print(row + (f" {draped}/{lowered} ({', '.join(f'{k} {v}' for k, v in sorted(labels.items()))}) | {draped_gc}/{lowered} |"
                      if sim else ""), flush=True)
     print(f"\n{time.perf_counter() - t0:.1f} s")
 
