@@ -499,6 +499,10 @@ def test_cli_sim_writes_mesh_report_and_summary(tmp_path):
     assert (out / "rand_51JWFTSYE7.obj").read_text().count("\nv ") == report["n_vertices"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["garments"] == 2 and summary["labels"].get("crashes") == 1
+    # GarmentCode's labels excuse only stitches_open and fell_off: neither a crash nor a garment
+    # still moving at frame 30 passes them
+    assert summary["garmentcode_success"] == sum(r["garmentcode_success"] for r in summary["results"]) == 0
+    assert "| 2 | 0 | 0.0% | 0 (0.0%) |" in (out / "summary.md").read_text()
 
 
 def test_cli_sim_shirt_on_mean_all_with_segmentation(tmp_path, body_obj, shared_dir):

@@ -2,7 +2,7 @@
 
 One input: DIR/NAME.obj (the draped mesh) and DIR/NAME.sim.json (the report). Several inputs
 (files or folders): the same per garment, kept going past failures, plus DIR/summary.json and a
-summary table (success rate, failure labels) on stdout. Exit code 0 when every garment draped,
+summary table (success rate, also by GarmentCode's labels; failure labels) on stdout. Exit code 0 when every garment draped,
 1 when some failed, 2 on a usage or I/O error."""
 from __future__ import annotations
 
@@ -66,9 +66,10 @@ def _lower_file(path: Path, resolution: float):
 
 def _summary(results) -> str:
     n, ok = len(results), sum(r.success for r in results)
+    ok_gc = sum(r.garmentcode_success for r in results)
     labels = collections.Counter(r.label for r in results if not r.success)
-    lines = ["| garments | success | rate | failures |", "|---|---|---|---|",
-             f"| {n} | {ok} | {100 * ok / max(n, 1):.1f}% | "
+    lines = ["| garments | success | rate | by GarmentCode's labels | failures |", "|---|---|---|---|---|",
+             f"| {n} | {ok} | {100 * ok / max(n, 1):.1f}% | {ok_gc} ({100 * ok_gc / max(n, 1):.1f}%) | "
              f"{', '.join(f'{k} {v}' for k, v in labels.most_common()) or 'none'} |", "",
              "| garment | label | frames | s | body x | self x | stitch gap mm | penetration mm |",
              "|---|---|---|---|---|---|---|---|"]
@@ -143,7 +144,8 @@ def run(name, args) -> int:
     if len(files) > 1:
         table = _summary(results)
         print(table)
-        summary = dict(garments=len(results), success=sum(r.success for r in results), device=device,
+        summary = dict(garments=len(results), success=sum(r.success for r in results),
+                       garmentcode_success=sum(r.garmentcode_success for r in results), device=device,
                        wall_s=time.perf_counter() - t0, labels=dict(collections.Counter(r.label for r in results)),
                        results=[r.to_dict() for r in results])
         try:
