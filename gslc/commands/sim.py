@@ -2,8 +2,8 @@
 
 One input: DIR/NAME.obj (the draped mesh) and DIR/NAME.sim.json (the report). Several inputs
 (files or folders): the same per garment, kept going past failures, plus DIR/summary.json and a
-summary table (success rate, also by GarmentCode's labels; failure labels) on stdout. Exit code 0 when every garment draped,
-1 when some failed, 2 on a usage or I/O error."""
+summary table (success rate, also by GarmentCode's labels; failure labels) on stdout. Exit code
+0 when every garment draped, 1 when some failed, 2 on a usage or I/O error."""
 from __future__ import annotations
 
 import collections
