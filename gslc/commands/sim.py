@@ -64,13 +64,13 @@ def _lower_file(path: Path, resolution: float):
         return e
 
 
-def _summary(results) -> str:
-    n, ok = len(results), sum(r.success for r in results)
-    ok_gc = sum(r.garmentcode_success for r in results)
-    labels = collections.Counter(r.label for r in results if not r.success)
+def _summary(summary: dict, results) -> str:
+    """The success table of a run's `summary` (counts) and its per-garment `results`."""
+    n, ok, ok_gc = summary["garments"], summary["success"], summary["garmentcode_success"]
+    failures = collections.Counter({k: v for k, v in summary["labels"].items() if k != "success"})
     lines = ["| garments | success | rate | by GarmentCode's labels | failures |", "|---|---|---|---|---|",
              f"| {n} | {ok} | {100 * ok / max(n, 1):.1f}% | {ok_gc} ({100 * ok_gc / max(n, 1):.1f}%) | "
-             f"{', '.join(f'{k} {v}' for k, v in labels.most_common()) or 'none'} |", "",
+             f"{', '.join(f'{k} {v}' for k, v in failures.most_common()) or 'none'} |", "",
              "| garment | label | frames | s | body x | self x | stitch gap mm | penetration mm |",
              "|---|---|---|---|---|---|---|---|"]
     for r in results:
@@ -142,12 +142,12 @@ def run(name, args) -> int:
         print(f"gslc sim: {e}", file=sys.stderr)
         return 2
     if len(files) > 1:
-        table = _summary(results)
-        print(table)
         summary = dict(garments=len(results), success=sum(r.success for r in results),
                        garmentcode_success=sum(r.garmentcode_success for r in results), device=device,
                        wall_s=time.perf_counter() - t0, labels=dict(collections.Counter(r.label for r in results)),
                        results=[r.to_dict() for r in results])
+        table = _summary(summary, results)
+        print(table)
         try:
             atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=1) + "\n")
             atomic_write_text(out_dir / "summary.md", table + "\n")
