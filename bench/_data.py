@@ -21,6 +21,33 @@ def specs() -> list[tuple[str, dict]]:
     return [(p.name.removesuffix("_specification.json"), json.loads(p.read_text())) for p in spec_paths()]
 
 
+def load_garments(paths: list[str], limit: int | None = None, only: list[str] | None = None):
+    """(name, Garment or Exception) pairs: of the GSL documents in `paths` (files or folders,
+    each folder's in name order), or without paths of the shared specs (with `only`: just those
+    of these names)."""
+    out = []
+    if paths:
+        from gslc.parse import read_file
+
+        files = []
+        for p in map(Path, paths):
+            files += sorted(p.glob("*.gsl.json")) if p.is_dir() else [p]
+        for f in files[:limit]:
+            res = read_file(f)
+            out.append((f.name.removesuffix(".gsl.json"), res.garment if res.garment is not None
+                        else ValueError("; ".join(d.message for d in res.diagnostics[:3]))))
+        return out
+    from gslc.codec.garmentcode import encode
+
+    paths_ = [p for p in spec_paths() if not only or p.name.removesuffix("_specification.json") in only]
+    if not paths_:
+        sys.exit(f"no specs under {SHARED}: pass --garments")
+    for p in paths_[:limit]:
+        g, diags = encode(json.loads(p.read_text()))
+        out.append((p.name.removesuffix("_specification.json"), g if g is not None else ValueError(str(diags[:1]))))
+    return out
+
+
 def gsl_texts() -> list[tuple[str, str]]:
     from gslc.codec.garmentcode import encode
     from gslc.document import print_gsl

@@ -21,9 +21,8 @@ import sys
 import time
 from pathlib import Path
 
-from _data import SHARED, machine, specs
+from _data import SHARED, load_garments, machine
 
-from gslc.codec.garmentcode import encode
 from gslc.document import print_gsl
 from gslc.edit import apply_edits, parse_edit
 from gslc.lint import lint_text
@@ -41,20 +40,18 @@ EDITS = {
 
 
 def garments_from(folder: str | None):
-    """(name, Garment) of the shared specs, or of the GSL documents in `folder`."""
-    if folder is None:
-        return [(name, encode(spec)[0]) for name, spec in specs()]
-    from gslc.parse import read_file
-
-    # in the shared specs' order (sampled rand_* first, then patterns/), so both pick the same garments
-    files = sorted(Path(folder).glob("*.gsl.json"), key=lambda f: (not f.name.startswith("rand_"), f.name))
-    return [(f.name.removesuffix(".gsl.json"), read_file(f).garment) for f in files]
+    """(name, Garment) of the shared specs, or of the GSL documents in `folder` in the shared
+    specs' order (sampled rand_* first, then patterns/), so both pick the same garments."""
+    found = load_garments([folder] if folder else [])
+    if folder:
+        found.sort(key=lambda item: (not item[0].startswith("rand_"), item[0]))
+    return [(name, g) for name, g in found if not isinstance(g, Exception)]
 
 
 def main(n: int = 12, sim: bool = False, drapable: bool = False, resolution: float = 3.0, device: str = "cpu",
          folder: str | None = None, body_path: str | None = None, segmentation: str | None = None):
     sleeved = [(name, g) for name, g in garments_from(folder)
-               if g is not None and sum("sleeve" in p.name for p in g.panels) >= 2]
+               if sum("sleeve" in p.name for p in g.panels) >= 2]
     drape_sim = None
     if sim:
         from gslc.sim import drape, load_body

@@ -22,34 +22,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
-SHARED = ROOT.parent / "shared" / "data" / "garmentcode"
 
-
-def load_garments(paths: list[str], limit: int | None, only: list[str] | None = None):
-    """(name, Garment or Exception) pairs (with `only`: just the shared specs of those names)."""
-    out = []
-    if paths:
-        from gslc.parse import read_file
-
-        files = []
-        for p in map(Path, paths):
-            files += sorted(p.glob("*.gsl.json")) if p.is_dir() else [p]
-        for f in files[:limit]:
-            res = read_file(f)
-            out.append((f.name.removesuffix(".gsl.json"), res.garment if res.garment is not None
-                        else ValueError("; ".join(d.message for d in res.diagnostics[:3]))))
-        return out
-    from gslc.codec.garmentcode import encode
-
-    specs = sorted(SHARED.glob("sampled/*/*_specification.json")) + sorted(SHARED.glob("patterns/*_specification.json"))
-    if only:
-        specs = [p for p in specs if p.name.removesuffix("_specification.json") in only]
-    if not specs:
-        sys.exit(f"no specs under {SHARED}: pass --garments")
-    for p in specs[:limit]:
-        g, diags = encode(json.loads(p.read_text()))
-        out.append((p.name.removesuffix("_specification.json"), g if g is not None else ValueError(str(diags[:1]))))
-    return out
+from _data import SHARED, load_garments  # noqa: E402 (after the path set-up)
 
 
 def lower_all(garments, resolution, merge=False):
