@@ -58,9 +58,10 @@ def drape_many(meshes: Sequence[BoxMesh | Exception], body: Body | None = None, 
                max_frames: int | None = None, progress: Callable | None = None,
                on_result: Callable[[int, DrapeResult], None] | None = None) -> list[DrapeResult]:
     """Drape many garments, up to `batch_size` of them at a time in one concatenated solve. When
-    half of a solve's garments are done and more wait, the unfinished ones move on to a new solve
-    with waiting garments filling the freed places, so a garment that runs to the last frame does
-    not hold a whole batch's worth of the device to itself. Each garment drapes as it would alone
+    half of a solve's garments are done, the unfinished ones move on to a new solve, with waiting
+    garments filling the freed places, or alone once none wait: a garment that runs to the last
+    frame does not hold a whole batch's worth of the device (its arrays, its BVH refits) to
+    itself. Each garment drapes as it would alone
     (on the CPU bit for bit; see BatchSolver.take). An entry may be an Exception (e.g. from
     lowering): it comes back as a `crashes` result, like a mesh the solver cannot take.
     `time_s` of a batched garment is the wall clock from its first solve to its end.
@@ -96,7 +97,7 @@ def drape_many(meshes: Sequence[BoxMesh | Exception], body: Body | None = None, 
         while waiting and len(running) < batch_size:
             running.append(waiting.popleft())
         running = _solve(running, body, cfg, dev, names, max_frames, progress, deliver,
-                         until_active=batch_size // 2 if waiting else 0)
+                         until_active=len(running) // 2)
     return results
 
 

@@ -265,8 +265,9 @@ class BatchSolver:
             wp.launch(K.stitch_gaps, self.seam.shape[0], [self.seam, self.x, self.vgar, self.stats], device=d)
 
     def refit(self):
-        for m in self.cloth_meshes:
-            m.refit()
+        for m, active in zip(self.cloth_meshes, self.h_active):
+            if active:
+                m.refit()
 
     def frame(self):
         self.refit()
