@@ -1,4 +1,4 @@
-"""From a BoxMesh to the solver's constraint set (NumPy only, no Warp).
+"""From a BoxMesh to the solver's constraint set (NumPy, and one Warp CPU kernel for the colouring).
 
 Every internal constraint is a two-vertex distance constraint:
 - stretch: each mesh edge, rest length from the 2D pattern (`face_rest`), so a welded seam vertex
@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import warp as wp
 
 from ..boxmesh import BoxMesh
 
@@ -68,13 +69,23 @@ def validate(mesh: BoxMesh) -> str | None:
     return None
 
 
+def _unique_pairs(pairs: np.ndarray, n: int, return_inverse: bool = False):
+    """np.unique(pairs, axis=0) for vertex pairs below n, through one int64 key a·n + b (the same
+    lexicographic order; ~10× faster than sorting rows)."""
+    key = pairs[:, 0].astype(np.int64) * n + pairs[:, 1]
+    out = np.unique(key, return_inverse=return_inverse)
+    keys = out[0] if return_inverse else out
+    unique = np.stack([keys // n, keys % n], axis=1)
+    return (unique, out[1]) if return_inverse else unique
+
+
 def _rest_lengths(face_rest: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Unique mesh edges, their rest lengths (mean over the faces that hold them), and for each
     face-corner edge (F, 3: edge k runs from corner k to k+1) its index into the unique edges."""
     corner_edges = np.stack([faces, np.roll(faces, -1, axis=1)], axis=-1)  # (F, 3, 2)
     lens = np.linalg.norm(face_rest - np.roll(face_rest, -1, axis=1), axis=-1)  # (F, 3)
     key = np.sort(corner_edges.reshape(-1, 2), axis=1)
-    edges, inverse = np.unique(key, axis=0, return_inverse=True)
+    edges, inverse = _unique_pairs(key, int(faces.max()) + 1 if faces.size else 1, return_inverse=True)
     inverse = inverse.reshape(-1)
     rest = np.bincount(inverse, weights=lens.reshape(-1), minlength=len(edges)) / np.bincount(inverse, minlength=len(edges))
     return edges, rest, inverse.reshape(faces.shape)
@@ -145,43 +156,41 @@ def _seam_neighbourhood(seam: np.ndarray, edges: np.ndarray, nv: int) -> tuple[n
         return np.zeros(nv + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
     p = np.concatenate([seam, seam[:, ::-1]])
     a = np.concatenate([edges, edges[:, ::-1]])
-    rel = np.unique(np.concatenate([p, _compose(p, a), _compose(a, p)]), axis=0)
+    rel = _unique_pairs(np.concatenate([p, _compose(p, a), _compose(a, p)]), nv)
     rel = np.concatenate([rel, _compose(rel, a), _compose(a, rel)])
-    rel = np.unique(rel[rel[:, 0] != rel[:, 1]], axis=0)  # sorted by vertex, then neighbour
+    rel = _unique_pairs(rel[rel[:, 0] != rel[:, 1]], nv)  # sorted by vertex, then neighbour
     return np.searchsorted(rel[:, 0], np.arange(nv + 1)).astype(np.int64), rel[:, 1].astype(np.int64)
 
 
+@wp.kernel
+def _greedy_colours(ij: wp.array2d[wp.int64], used: wp.array2d[wp.int8], colour: wp.array[wp.int64]):
+    """One thread: the constraints in index order, each taking the smallest colour not yet taken
+    at either of its vertices."""
+    for k in range(ij.shape[0]):
+        i = int(ij[k, 0])
+        j = int(ij[k, 1])
+        c = int(0)
+        while used[i, c] != wp.int8(0) or used[j, c] != wp.int8(0):
+            c += 1
+        colour[k] = wp.int64(c)
+        used[i, c] = wp.int8(1)
+        used[j, c] = wp.int8(1)
+
+
 def colour_constraints(ij: np.ndarray, n_vertices: int) -> np.ndarray:
-    """Greedy colouring of two-vertex constraints: a colour per constraint such that no two
-    constraints of one colour share a vertex. Rounds of a parallel greedy: in each round, every
-    constraint that has the lowest index among the uncoloured ones at both its vertices takes the
-    smallest colour free at both (an independent set, so colours never clash)."""
+    """Greedy colouring of two-vertex constraints in index order: a colour per constraint, the
+    smallest one that no earlier constraint at either of its vertices took, so no two constraints
+    of one colour share a vertex. Sequential by nature, so one CPU thread of compiled Warp (NumPy
+    rounds of the same greedy took 5 s for a 62k-vertex garment)."""
     n = len(ij)
-    colour = np.full(n, -1, dtype=np.int64)
     if n == 0:
-        return colour
-    max_colours = 64
-    used = np.zeros((n_vertices, max_colours), dtype=bool)
-    remaining = np.arange(n)
-    while len(remaining):
-        i, j = ij[remaining, 0], ij[remaining, 1]
-        first = np.full(n_vertices, n, dtype=np.int64)
-        np.minimum.at(first, i, remaining)
-        np.minimum.at(first, j, remaining)
-        win = (first[i] == remaining) & (first[j] == remaining)
-        w = remaining[win]
-        free = ~(used[ij[w, 0]] | used[ij[w, 1]])
-        if not free.any(axis=1).all():
-            grow = np.zeros((n_vertices, max_colours), dtype=bool)
-            used = np.concatenate([used, grow], axis=1)
-            max_colours *= 2
-            continue
-        c = np.argmax(free, axis=1)
-        colour[w] = c
-        used[ij[w, 0], c] = True
-        used[ij[w, 1], c] = True
-        remaining = remaining[~win]
-    return colour
+        return np.full(0, -1, dtype=np.int64)
+    degree = np.bincount(np.asarray(ij).reshape(-1), minlength=n_vertices)
+    width = 2 * int(degree.max())  # a constraint meets at most 2 (degree - 1) others
+    colour = wp.empty(n, dtype=wp.int64, device="cpu")
+    wp.launch(_greedy_colours, 1, [wp.array(np.ascontiguousarray(ij, dtype=np.int64), dtype=wp.int64, device="cpu"),
+                                   wp.zeros((n_vertices, width), dtype=wp.int8, device="cpu"), colour], device="cpu")
+    return colour.numpy()
 
 
 def build_cloth(mesh: BoxMesh, attachment_labels: tuple[str, ...] = (), density: float = 1.0,
@@ -194,7 +203,7 @@ def build_cloth(mesh: BoxMesh, attachment_labels: tuple[str, ...] = (), density:
     bend_ij, bend_rest = _bending_pairs(faces, face_rest, corner_edge, len(edges))
     seam = np.asarray(mesh.seam_pairs, dtype=np.int64).reshape(-1, 2)
     seam = seam[seam[:, 0] != seam[:, 1]]
-    seam = np.unique(np.sort(seam, axis=1), axis=0)
+    seam = _unique_pairs(np.sort(seam, axis=1), nv)
 
     # vertex masses: a third of each adjacent triangle's flat area (any density: only ratios matter)
     r = face_rest
