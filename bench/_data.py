@@ -23,8 +23,8 @@ def specs() -> list[tuple[str, dict]]:
 
 def load_garments(paths: list[str], limit: int | None = None, only: list[str] | None = None):
     """(name, Garment or Exception) pairs: of the GSL documents in `paths` (files or folders,
-    each folder's in name order), or without paths of the shared specs (with `only`: just those
-    of these names)."""
+    each folder's in name order), or without paths of the shared specs; with `only`, just those
+    of these names."""
     out = []
     if paths:
         from gslc.parse import read_file
@@ -32,6 +32,9 @@ def load_garments(paths: list[str], limit: int | None = None, only: list[str] | 
         files = []
         for p in map(Path, paths):
             files += sorted(p.glob("*.gsl.json")) if p.is_dir() else [p]
+        files = [f for f in files if not only or f.name.removesuffix(".gsl.json") in only]
+        if not files:
+            sys.exit(f"no GSL documents{' of those names' if only else ''} in {' '.join(paths)}")
         for f in files[:limit]:
             res = read_file(f)
             out.append((f.name.removesuffix(".gsl.json"), res.garment if res.garment is not None

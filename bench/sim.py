@@ -6,6 +6,7 @@ labels, median / p90 seconds per garment, garments per second).
     python bench/sim.py --device cuda                       # the 164 shared specs, sequential
     python bench/sim.py --device cuda --batch 82 --mode batched   # up to 82 garments per solve
     python bench/sim.py --device cpu --limit 4 --resolution 2   # a small CPU subset
+    python bench/sim.py --device cuda --mode batched --batch 28 --failures-of pass.json --set iterations=8
 
 Inputs: the shared GarmentCode specs (../shared/data/garmentcode, encoded in memory) or, with
 --garments, GSL documents (files or folders). Body: --body (default the shared mean_all.obj)."""
@@ -91,7 +92,9 @@ def main():
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--resolution", type=float, default=1.0)
     ap.add_argument("--frames", type=int, default=None, help="frame limit (default: the protocol's 2400)")
-    ap.add_argument("--only", nargs="*", default=[], help="shared specs of these names only (e.g. rand_07CP4LMJRJ)")
+    ap.add_argument("--only", nargs="*", default=[], help="garments of these names only (e.g. rand_07CP4LMJRJ)")
+    ap.add_argument("--failures-of", metavar="REPORT", help="only the garments that failed in this --json report "
+                    "(its first run), e.g. to try a --set variant on a pass's failures")
     ap.add_argument("--limit", type=int, default=None, help="first N garments only")
     ap.add_argument("--batch", type=int, default=16,
                     help="garments per solve in batched mode (refilled as they finish: gslc.sim.drape_many)")
@@ -107,7 +110,11 @@ def main():
 
     device = resolve_device(args.device)
     body = load_body(args.body, segmentation=args.segmentation or None)
-    garments = load_garments(args.garments, args.limit, args.only)
+    only = list(args.only)
+    if args.failures_of:
+        earlier = json.loads(Path(args.failures_of).read_text())
+        only += [r["name"] for r in next(iter(earlier["garments"].values())) if not r["success"]]
+    garments = load_garments(args.garments, args.limit, only)
     meshes, t_lower = lower_all(garments, args.resolution, args.merge)
     names = [n for n, _ in garments]
     cfg = config_with(SimConfig(), args.set)
