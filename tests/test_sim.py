@@ -438,7 +438,27 @@ def test_batch_matches_single_garments(mean_all, skirt_and_shirt):
     for solo, batched in zip((shirt, skirt, shirt), out):
         assert (batched.label, batched.frames, batched.closing_frames) == (solo.label, solo.frames, solo.closing_frames)
         np.testing.assert_array_equal(batched.vertices, solo.vertices)
+        # and measures them alike (the crossing counts query the garment's own BVH, refitted last)
+        assert (batched.self_intersections, batched.body_intersections) == (solo.self_intersections,
+                                                                            solo.body_intersections)
         assert batched.max_stitch_gap_cm < 0.5
+
+
+def test_crossings_are_counted_at_the_final_positions(mean_all):
+    # a garment's frames refit its cloth BVH only while it is active, so the final measurement
+    # must refit it: a BVH left at earlier positions misses crossings (and once did)
+    from gslc.sim.solver import BatchSolver
+
+    cloth = build_cloth(lowered(SHIRT), CFG.attachment_labels)
+    crumpled = cloth.positions + np.random.default_rng(0).normal(0.0, 3.0, cloth.positions.shape)
+    fresh = BatchSolver([replace(cloth, positions=crumpled)], mean_all, CFG, "cpu").measure()[0]
+    finished = BatchSolver([cloth], mean_all, CFG, "cpu")
+    finished.h_active[:] = 0
+    finished.x.assign(crumpled)
+    moved = finished.measure()[0]
+    assert fresh["self_intersections"] > 100
+    assert (moved["self_intersections"], moved["body_intersections"]) == (fresh["self_intersections"],
+                                                                          fresh["body_intersections"])
 
 
 def test_broken_garment_returns_a_failure_label(mean_all):

@@ -264,10 +264,10 @@ class BatchSolver:
         if len(self.seam.shape) and self.seam.shape[0]:
             wp.launch(K.stitch_gaps, self.seam.shape[0], [self.seam, self.x, self.vgar, self.stats], device=d)
 
-    def refit(self):
-        for m, active in zip(self.cloth_meshes, self.h_active):
-            if active:
-                m.refit()
+    def refit(self, garments=None):
+        """Refit the cloth BVHs of these garments (default: the active ones)."""
+        for g in np.flatnonzero(self.h_active) if garments is None else garments:
+            self.cloth_meshes[g].refit()
 
     def frame(self):
         self.refit()
@@ -387,7 +387,7 @@ class BatchSolver:
         """Final measurements of these garments (default: all)."""
         d = self.device
         n = len(self.cloths)
-        self.refit()
+        self.refit(range(n) if garments is None else garments)  # finished garments are not refitted by frames
         body_hits = wp.zeros(n, dtype=int, device=d)
         self_hits = wp.zeros(n, dtype=int, device=d)
         sd = wp.zeros(len(self.vgar_np), dtype=float, device=d)
