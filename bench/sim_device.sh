@@ -6,7 +6,7 @@
 #   bench/sim_device.sh install     # there: unpacks warp-lang and the small wheels into /tmp/site
 #   bench/sim_device.sh bench ARGS  # there: PYTHONPATH=/tmp/site python bench/sim.py ARGS
 #   bench/sim_device.sh edit ARGS   # there: the same for bench/edit.py (e.g. 10 --sim --drapable --resolution 1 --device cuda)
-#   (a pass's failures again, with a variant: bench ... --failures-of device/data/REPORT.json --set FIELD=VALUE)
+#   (a pass's failures again, with a variant: bench ... --failures-of bench/results/REPORT.json --set FIELD=VALUE)
 #
 # device/ holds: w1/, w2/ (the installed warp-lang version without its examples and tests, xz-compressed and split
 # in two parts of < 50 MB, since one call carries at most 64 MiB: carry w1 in one call and w2 in
