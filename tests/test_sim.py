@@ -444,6 +444,19 @@ def test_batch_matches_single_garments(mean_all, skirt_and_shirt):
         assert batched.max_stitch_gap_cm < 0.5
 
 
+def test_layer_friction_rises_at_late_frames(mean_all):
+    from gslc.sim.solver import BatchSolver
+
+    cloth = build_cloth(lowered(SHIRT), CFG.attachment_labels)
+    keep = {}
+    for late in (3, 10):
+        solver = BatchSolver([cloth], mean_all, replace(CFG, late_frames=late), "cpu")
+        solver.run(max_frames=5)
+        keep[late] = solver.h_self_keep[0]
+        assert solver.take([0])[0].switches["h_self_keep"] == keep[late]  # carried to another solve
+    assert keep == {3: np.float32(1.0 - CFG.late_self_friction), 10: np.float32(1.0 - CFG.self_friction)}
+
+
 def test_crossings_are_counted_at_the_final_positions(mean_all):
     # a garment's frames refit its cloth BVH only while it is active, so the final measurement
     # must refit it: a BVH left at earlier positions misses crossings (and once did)

@@ -288,12 +288,13 @@ def push_without_kick(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], i: int, t
 
 
 @wp.kernel
-def apply_dx(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], dx: wp.array[wp.vec3], keep_tangential: float):
+def apply_dx(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], dx: wp.array[wp.vec3], vgar: wp.array[int],
+             keep_tangential: wp.array[float]):
     i = wp.tid()
     d = dx[i]
     length = wp.length(d)
     if length > 0.0:
-        push_without_kick(x, x_prev, i, x[i] + d, d / length, keep_tangential)
+        push_without_kick(x, x_prev, i, x[i] + d, d / length, keep_tangential[vgar[i]])
 
 
 @wp.func

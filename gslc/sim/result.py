@@ -66,6 +66,12 @@ class SimConfig:
     self_thickness: float = 0.3  # cm between cloth layers
     self_collision: bool = True
     self_friction: float = 0.5  # share of a contacting vertex's tangential velocity lost per substep
+    # from frame late_frames on: a garment still going then hangs in place, and what keeps layered
+    # skirts above the static threshold is the lower tiers jittering on each other (0.03–0.05 cm a
+    # frame, net/path 0.3: rand_YW43S001R2); the flared rand_P5WPVI06B8 settles with it at 3 cm
+    # (frame 1,990) and never did without. From frame 0 it cost two of 40 garments at 3 cm
+    late_self_friction: float = 0.9
+    late_frames: int = 600
     self_filter_edges: float = 3.0  # same-panel cloth this many mean edge lengths apart in the pattern never collides
     friction: float = 0.5  # GarmentCode body_friction
     # body parts that panels other than sleeves and cuffs pass through while sewing (GarmentCode's

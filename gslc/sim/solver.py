@@ -53,7 +53,7 @@ class GarmentState:
 # to a new batch takes with it (x_prev, x_frame and the candidate lists are rebuilt from x, the
 # Lagrange multipliers and stitch vias every substep or frame)
 PERSISTENT = ("x", "v", "near", "plane_p", "plane_n", "crevice", "last_x", "last_move", "plane_hold", "target_y")
-SWITCHES = ("h_gravity", "h_closing", "h_attach", "h_friction")
+SWITCHES = ("h_gravity", "h_closing", "h_attach", "h_friction", "h_self_keep")
 
 
 @dataclass
@@ -173,6 +173,8 @@ class BatchSolver:
         self.closing = _wp(self.h_closing, int, d)
         self.attach_on = _wp(self.h_attach, int, d)
         self.friction = _wp(self.h_friction, float, d)
+        self.h_self_keep = np.full(n, 1.0 - cfg.self_friction, np.float32)
+        self.self_keep = _wp(self.h_self_keep, float, d)
         self.stats = wp.zeros((n, 4), dtype=float, device=d)
         self.states = [GarmentState(int(counts[g]), len(c.seam_pairs) > 0, bool(c.attached.any()))
                        for g, c in enumerate(cloths)]
@@ -249,7 +251,7 @@ class BatchSolver:
             if cfg.self_collision:
                 wp.launch(K.self_contact, n, [self.x, self.x_prev, self.tri, self.cand, self.n_cand,
                                               cfg.self_thickness, self.dx], device=d)
-                wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, 1.0 - cfg.self_friction], device=d)
+                wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, self.vgar, self.self_keep], device=d)
             wp.launch(K.body_contact, n, [self.x, self.x_prev, self.vgar, self.active, self.closing, self.near,
                                           self.plane_p, self.plane_n, self.crevice, self.friction, self.body.id,
                                           self.sewing_body.id, self.through_arms, self.sewn,
@@ -283,6 +285,7 @@ class BatchSolver:
         self.closing.assign(self.h_closing)
         self.attach_on.assign(self.h_attach)
         self.friction.assign(self.h_friction)
+        self.self_keep.assign(self.h_self_keep)
 
     # ------------------------------------------------------------ the protocol
     def run(self, max_frames: int | None = None, progress=None, until_active: int = 0) -> float:
@@ -333,6 +336,9 @@ class BatchSolver:
             return self._finish(g, s, STATIC_EQUILIBRIUM if self._strain_ok(g) else EXPLOSION,
                                 f"{int(outside)} vertices left the body's surroundings by frame {frame}")
         still = moving < cfg.non_static_percent / 100.0 * s.n_vertices
+        keep = np.float32(1.0 - (cfg.late_self_friction if frame >= cfg.late_frames else cfg.self_friction))
+        switched = self.h_self_keep[g] != keep
+        self.h_self_keep[g] = keep
         if s.phase == "closing":
             closed = gap <= cfg.stitch_tolerance
             if gap < s.best_gap - 0.05:
@@ -354,9 +360,9 @@ class BatchSolver:
                 self.h_friction[g] = cfg.friction if gap <= cfg.max_stitch_gap else cfg.open_seam_friction
                 self.h_attach[g] = 1 if s.has_attachments else 0
                 return True
-            return False
+            return switched
         gravity_frames = frame - s.closing_frames
-        changed = False
+        changed = switched
         if self.h_friction[g] != cfg.friction and gap <= cfg.max_stitch_gap:
             self.h_friction[g], changed = cfg.friction, True  # every seam closed: full friction from now on
         if s.phase == "held":
