@@ -399,14 +399,28 @@ def test_cloth_swinging_between_two_planes_settles(mean_all, shared_dir):
 def test_open_seams_slide_until_closed(mean_all, shared_dir):
     # rand_UHIWZWT994 (a shirt with sleeves narrower than the forearm) ends sewing with a sleeve
     # seam still 8 cm open; under full body friction the stiff stitches drag one sleeve edge
-    # round the arm while the other stays pinned, and the seam stays open (stitches_open). With
-    # the sewing friction kept until every seam is within max_stitch_gap, the panels slide and
-    # the seam closes
+    # round the arm while the other stays pinned: the seam stayed open (stitches_open); with the
+    # push in each sweep it closes, but the dragged sleeve crosses the arm (37 edges) and never
+    # settles. With the sewing friction kept until every seam is within max_stitch_gap, the
+    # panels slide and the seam closes
     mesh = lowered_shared(shared_dir, "rand_UHIWZWT994")
     r = drape(mesh, mean_all, CFG, "cpu", "garment", max_frames=600)
-    assert r.success and r.static and r.max_stitch_gap_cm < 0.7, r  # 6 mm at 3 cm
+    assert r.success and r.static and r.max_stitch_gap_cm < 0.2, r
     pinned = drape(mesh, mean_all, replace(CFG, open_seam_friction=CFG.friction), "cpu", "garment", max_frames=600)
-    assert pinned.label == "stitches_open", pinned
+    assert not pinned.success and "cloth_body_intersection" in pinned.failures, pinned
+
+
+def test_seams_close_over_the_body_within_each_sweep(mean_all, shared_dir):
+    # rand_UHIWZWT994's sleeves end narrower than the forearm they sit on: the tight fabric pulls
+    # the sleeve seam into the arm in every sweep. Pushed out only after the sweeps, the seam was
+    # closed inside the arm by the stitches and opened again by the push, every substep
+    # (stitches_open at 1 cm, 1.9 cm). Pushed out between the fabric and the stitches of each
+    # sweep, it closes over the arm
+    mesh = lowered_shared(shared_dir, "rand_UHIWZWT994")
+    r = drape(mesh, mean_all, CFG, "cpu", "garment", max_frames=600)
+    assert r.success and r.max_stitch_gap_cm < 0.2, r
+    after = drape(mesh, mean_all, replace(CFG, sweep_contact=False), "cpu", "garment", max_frames=600)
+    assert after.max_stitch_gap_cm > 0.5, after
 
 
 def lowered_shared(shared_dir, name) -> BoxMesh:

@@ -49,6 +49,11 @@ class Cloth:
     def n_colours(self) -> int:
         return len(self.colour_offsets) - 1
 
+    @property
+    def n_fabric_colours(self) -> int:
+        """Colours of stretch and bend constraints; the stitch colours follow them."""
+        return int(np.count_nonzero(self.con_kind[self.colour_offsets[:-1]] != STITCH))
+
 
 def validate(mesh: BoxMesh) -> str | None:
     """Why this BoxMesh cannot be simulated, or None."""

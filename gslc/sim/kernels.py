@@ -438,16 +438,18 @@ def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array
                  closing: wp.array[int], near: wp.array[int], plane_p: wp.array[wp.vec3],
                  plane_n: wp.array[wp.vec3], crevice: wp.array[int],
                  friction: wp.array[float], body: wp.uint64, sewing_body: wp.uint64, through_arms: wp.array[int],
-                 sewn: wp.array[int], exact: int, thickness: float, radius: float):
+                 sewn: wp.array[int], exact: int, sweep: int, thickness: float, radius: float):
     """Push vertices out to `thickness` above the body with position-based Coulomb friction: the
     tangential motion of this substep is cancelled up to `friction` × the push-out depth. The body
     is the tangent plane from body_planes, except with `exact`, in a crevice, and while a garment's
     stitches close (its panels then sweep several centimetres a frame around shoulders and hips):
     then every substep asks the BVH; while sewing, vertices marked `through_arms` ask
-    `sewing_body` (the body less the parts they may pass through while being sewn)."""
+    `sewing_body` (the body less the parts they may pass through while being sewn). With `sweep`
+    (the push inside each constraint sweep, before the stitches) garments being sewn are skipped:
+    they are pushed once a substep, after the sweeps."""
     i = wp.tid()
     g = vgar[i]
-    if active[g] == 0:
+    if active[g] == 0 or (sweep != 0 and closing[g] != 0):
         return
     # no friction on sewn vertices: it would cancel the stitch's own pull along the skin and hold
     # a seam that is pressed onto the body (a snug waistband) open

@@ -83,18 +83,25 @@ class BatchSolver:
         face_starts = np.concatenate([[0], np.cumsum([len(c.faces) for c in cloths])])
         edges = np.concatenate([c.edges + starts[g] for g, c in enumerate(cloths)])
         seam = np.concatenate([c.seam_pairs + starts[g] for g, c in enumerate(cloths)]).reshape(-1, 2)
-        # constraints of all garments, merged colour by colour (garments share no vertices)
-        n_colours = max(c.n_colours for c in cloths)
+        # constraints of all garments, merged colour by colour (garments share no vertices): the
+        # fabric colours, then the stitch colours, so that a sweep can push the cloth out of the
+        # body between the two
+        self.n_fabric_colours = max(c.n_fabric_colours for c in cloths)
+        n_stitch_colours = max(c.n_colours - c.n_fabric_colours for c in cloths)
+        merged = [[(g, col) for g, c in enumerate(cloths) if col < c.n_fabric_colours]
+                  for col in range(self.n_fabric_colours)]
+        merged += [[(g, c.n_fabric_colours + col) for g, c in enumerate(cloths) if c.n_fabric_colours + col < c.n_colours]
+                   for col in range(n_stitch_colours)]
         ij, rest, kind, colour_offsets = [], [], [], [0]
-        for col in range(n_colours):
+        for members in merged:
             size = 0
-            for g, c in enumerate(cloths):
-                if col < c.n_colours:
-                    a, b = c.colour_offsets[col], c.colour_offsets[col + 1]
-                    ij.append(c.con_ij[a:b] + starts[g])
-                    rest.append(c.con_rest[a:b])
-                    kind.append(c.con_kind[a:b])
-                    size += b - a
+            for g, col in members:
+                c = cloths[g]
+                a, b = c.colour_offsets[col], c.colour_offsets[col + 1]
+                ij.append(c.con_ij[a:b] + starts[g])
+                rest.append(c.con_rest[a:b])
+                kind.append(c.con_kind[a:b])
+                size += b - a
             colour_offsets.append(colour_offsets[-1] + size)
         self.colour_offsets = colour_offsets
         partner_offsets = [np.array([0])]
@@ -239,7 +246,11 @@ class BatchSolver:
                                        self.gravity_on, gravity, dt], device=d)
             self.lam.zero_()
             for _ in range(cfg.iterations):
+                # a sweep: the fabric, the body (planes; the sewing garments once a substep, below),
+                # then the stitches, so that the seams close over the body, not through it
                 for c in range(len(self.colour_offsets) - 1):
+                    if c == self.n_fabric_colours and cfg.sweep_contact:
+                        self._launch_body_contact(sweep=1)
                     a, b = self.colour_offsets[c], self.colour_offsets[c + 1]
                     wp.launch(K.solve_distance, b - a,
                               [a, self.con_ij, self.con_rest, self.con_kind, self.lam, self.x, self.inv_mass,
@@ -252,11 +263,7 @@ class BatchSolver:
                 wp.launch(K.self_contact, n, [self.x, self.x_prev, self.tri, self.cand, self.n_cand,
                                               cfg.self_thickness, self.dx], device=d)
                 wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, self.vgar, self.self_keep], device=d)
-            wp.launch(K.body_contact, n, [self.x, self.x_prev, self.vgar, self.active, self.closing, self.near,
-                                          self.plane_p, self.plane_n, self.crevice, self.friction, self.body.id,
-                                          self.sewing_body.id, self.through_arms, self.sewn,
-                                          0 if cfg.body_planes else 1, cfg.body_thickness, cfg.body_query_radius],
-                      device=d)
+            self._launch_body_contact(sweep=0)
             wp.launch(K.update_velocity, n, [self.x, self.x_prev, self.v, self.vgar, self.active, self.closing,
                                              damping, math.exp(-cfg.closing_damping * dt), cfg.drag, cfg.max_speed, dt],
                       device=d)
@@ -265,6 +272,13 @@ class BatchSolver:
                                      cfg.static_threshold, self.stats], device=d)
         if len(self.seam.shape) and self.seam.shape[0]:
             wp.launch(K.stitch_gaps, self.seam.shape[0], [self.seam, self.x, self.vgar, self.stats], device=d)
+
+    def _launch_body_contact(self, sweep: int):
+        cfg = self.cfg
+        wp.launch(K.body_contact, len(self.vgar_np),
+                  [self.x, self.x_prev, self.vgar, self.active, self.closing, self.near, self.plane_p, self.plane_n,
+                   self.crevice, self.friction, self.body.id, self.sewing_body.id, self.through_arms, self.sewn,
+                   0 if cfg.body_planes else 1, sweep, cfg.body_thickness, cfg.body_query_radius], device=self.device)
 
     def refit(self, garments=None):
         """Refit the cloth BVHs of these garments (default: the active ones)."""
