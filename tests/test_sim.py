@@ -392,8 +392,10 @@ def test_cloth_swinging_between_two_planes_settles(mean_all, shared_dir):
     # rand_8SWXQWLQB8 (trousers): the sewn crotch junction in the cleft between the buttocks moved
     # 0.2 cm sideways and back every frame between two tangent planes a few degrees apart, which
     # the 60° crevice rule does not catch; a vertex near the body whose motion reverses from one
-    # frame to the next now keeps its plane for 60 frames, and it settles by frame ~120
-    settles_only_with(lowered_shared(shared_dir, "rand_8SWXQWLQB8"), mean_all, reversal_cm=0.0)
+    # frame to the next now keeps its plane for 60 frames, and it settles by frame ~120. The push
+    # inside each sweep (sweep_contact) settles it too (frame 117 without the reversal rule), so
+    # the garment keeps swinging only with both off
+    settles_only_with(lowered_shared(shared_dir, "rand_8SWXQWLQB8"), mean_all, reversal_cm=0.0, sweep_contact=False)
 
 
 def test_open_seams_slide_until_closed(mean_all, shared_dir):
