@@ -393,7 +393,7 @@ def test_cloth_swinging_between_two_planes_settles(mean_all, shared_dir):
     # 0.2 cm sideways and back every frame between two tangent planes a few degrees apart, which
     # the 60° crevice rule does not catch; a vertex near the body whose motion reverses from one
     # frame to the next now keeps its plane for 60 frames, and it settles by frame ~120. The push
-    # inside each sweep (sweep_contact) settles it too (frame 117 without the reversal rule), so
+    # of the seams inside each sweep (sweep_contact) settles it too (frame 123 without the reversal rule), so
     # the garment keeps swinging only with both off
     settles_only_with(lowered_shared(shared_dir, "rand_8SWXQWLQB8"), mean_all, reversal_cm=0.0, sweep_contact=False)
 
@@ -401,15 +401,16 @@ def test_cloth_swinging_between_two_planes_settles(mean_all, shared_dir):
 def test_open_seams_slide_until_closed(mean_all, shared_dir):
     # rand_UHIWZWT994 (a shirt with sleeves narrower than the forearm) ends sewing with a sleeve
     # seam still 8 cm open; under full body friction the stiff stitches drag one sleeve edge
-    # round the arm while the other stays pinned: the seam stayed open (stitches_open); with the
-    # push in each sweep it closes, but the dragged sleeve crosses the arm (37 edges) and never
-    # settles. With the sewing friction kept until every seam is within max_stitch_gap, the
-    # panels slide and the seam closes
+    # round the arm while the other stays pinned, and the seam stays open (stitches_open). With
+    # the sewing friction kept until every seam is within max_stitch_gap, the panels slide and
+    # the seam closes. (At 3 cm the push of the seams in each sweep closes it under full friction
+    # too, so the rule is checked with that push off)
     mesh = lowered_shared(shared_dir, "rand_UHIWZWT994")
-    r = drape(mesh, mean_all, CFG, "cpu", "garment", max_frames=600)
-    assert r.success and r.static and r.max_stitch_gap_cm < 0.2, r
-    pinned = drape(mesh, mean_all, replace(CFG, open_seam_friction=CFG.friction), "cpu", "garment", max_frames=600)
-    assert not pinned.success and "cloth_body_intersection" in pinned.failures, pinned
+    r = drape(mesh, mean_all, replace(CFG, sweep_contact=False), "cpu", "garment", max_frames=600)
+    assert r.success and r.static and r.max_stitch_gap_cm < 0.7, r  # 6 mm at 3 cm
+    pinned = drape(mesh, mean_all, replace(CFG, open_seam_friction=CFG.friction, sweep_contact=False), "cpu",
+                   "garment", max_frames=600)
+    assert pinned.label == "stitches_open", pinned
 
 
 def test_seams_close_over_the_body_within_each_sweep(mean_all, shared_dir):

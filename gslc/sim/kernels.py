@@ -445,11 +445,11 @@ def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array
     stitches close (its panels then sweep several centimetres a frame around shoulders and hips):
     then every substep asks the BVH; while sewing, vertices marked `through_arms` ask
     `sewing_body` (the body less the parts they may pass through while being sewn). With `sweep`
-    (the push inside each constraint sweep, before the stitches) garments being sewn are skipped:
-    they are pushed once a substep, after the sweeps."""
+    (the push inside each constraint sweep, just before the stitches) only the stitched vertices
+    of sewn garments move: the pairs the stitches are about to close."""
     i = wp.tid()
     g = vgar[i]
-    if active[g] == 0 or (sweep != 0 and closing[g] != 0):
+    if active[g] == 0 or (sweep != 0 and (closing[g] != 0 or sewn[i] == 0)):
         return
     # no friction on sewn vertices: it would cancel the stitch's own pull along the skin and hold
     # a seam that is pressed onto the body (a snug waistband) open

@@ -54,11 +54,12 @@ class SimConfig:
     # (kernels.stitch_vias); 0 turns it off
     stitch_via_reach: float = 10.0  # cm
     body_query_radius: float = 2.0  # cm: how deep inside the body a vertex is still found
-    # each sweep pushes the cloth out of the body between the fabric and the stitch colours (the
-    # garments being sewn: once a substep, after the sweeps): a seam then closes over the body. With
-    # the push only after the sweeps, a sleeve narrower than the forearm pulled its seam 1.8 cm
-    # into the arm every substep, the stitch closed it there and the push opened it again
-    # (rand_UHIWZWT994 at 1 cm: stitches_open, 1.9 cm; with it: success, 0.7 mm)
+    # once sewn, each sweep pushes the stitched vertices out of the body between the fabric and the
+    # stitch colours, so that a seam closes over the body. With the push only after the sweeps, a
+    # sleeve narrower than the forearm pulled its seam 1.8 cm into the arm every substep, the
+    # stitches closed it there and the push opened it again (rand_UHIWZWT994 at 1 cm:
+    # stitches_open, 1.9 cm; with it: success, 0.5 mm). Pushing all the cloth there pushed inner
+    # layers through outer ones (rand_L3B8Q4G92H: 431 self-crossing edges against 252)
     sweep_contact: bool = True
     body_planes: bool = True  # substeps collide with per-frame tangent planes (False: a BVH query each)
     # a vertex whose plane turned by more than this in a frame is in a crevice (armpit, crotch)

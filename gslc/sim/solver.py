@@ -84,7 +84,7 @@ class BatchSolver:
         edges = np.concatenate([c.edges + starts[g] for g, c in enumerate(cloths)])
         seam = np.concatenate([c.seam_pairs + starts[g] for g, c in enumerate(cloths)]).reshape(-1, 2)
         # constraints of all garments, merged colour by colour (garments share no vertices): the
-        # fabric colours, then the stitch colours, so that a sweep can push the cloth out of the
+        # fabric colours, then the stitch colours, so that a sweep can push the seams out of the
         # body between the two
         self.n_fabric_colours = max(c.n_fabric_colours for c in cloths)
         n_stitch_colours = max(c.n_colours - c.n_fabric_colours for c in cloths)
@@ -246,8 +246,8 @@ class BatchSolver:
                                        self.gravity_on, gravity, dt], device=d)
             self.lam.zero_()
             for _ in range(cfg.iterations):
-                # a sweep: the fabric, the body (planes; the sewing garments once a substep, below),
-                # then the stitches, so that the seams close over the body, not through it
+                # a sweep: the fabric, the stitched vertices pushed out of the body (once sewn),
+                # then the stitches, so that the seams close over the body, not inside it
                 for c in range(len(self.colour_offsets) - 1):
                     if c == self.n_fabric_colours and cfg.sweep_contact:
                         self._launch_body_contact(sweep=1)
