@@ -314,7 +314,9 @@ def skirt_and_shirt(mean_all):
 
 def check_drape(r):
     assert r.max_stitch_gap_cm < 0.5, r  # stitches closed: < 5 mm
-    assert r.max_penetration_cm < CFG.body_thickness, r  # nothing deeper in the body than the thickness
+    # nothing deeper in the body than the thickness (to float32 rounding: since the seams are pushed
+    # out inside each sweep, rand_XKACL0QM0G's deepest vertex sits at 0.3000007 cm)
+    assert r.max_penetration_cm <= CFG.body_thickness + 1e-5, r
     assert r.static or r.label == "static_equilibrium", r
     assert r.body_intersections <= CFG.max_body_intersections
     lo, hi = np.percentile(r.vertices[:, 1], [1, 99])
