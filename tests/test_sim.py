@@ -400,31 +400,44 @@ def test_cloth_swinging_between_two_planes_settles(mean_all, shared_dir):
     settles_only_with(lowered_shared(shared_dir, "rand_8SWXQWLQB8"), mean_all, reversal_cm=0.0, sweep_contact=False)
 
 
-def test_open_seams_slide_until_closed(mean_all, shared_dir):
+@pytest.fixture(scope="module")
+def tight_sleeves(mean_all, shared_dir):
+    """rand_UHIWZWT994 (sleeves narrower than the forearm) at 3 cm for 600 frames under CFG with
+    the given changes, each setting draped once."""
+    mesh = lowered_shared(shared_dir, "rand_UHIWZWT994")
+    drapes = {}
+
+    def drape_with(**changes):
+        key = tuple(sorted(changes.items()))
+        if key not in drapes:
+            drapes[key] = drape(mesh, mean_all, replace(CFG, **changes), "cpu", "garment", max_frames=600)
+        return drapes[key]
+
+    return drape_with
+
+
+def test_open_seams_slide_until_closed(tight_sleeves):
     # rand_UHIWZWT994 (a shirt with sleeves narrower than the forearm) ends sewing with a sleeve
     # seam still 8 cm open; under full body friction the stiff stitches drag one sleeve edge
     # round the arm while the other stays pinned, and the seam stays open (stitches_open). With
     # the sewing friction kept until every seam is within max_stitch_gap, the panels slide and
     # the seam closes. (At 3 cm the push of the seams in each sweep closes it under full friction
     # too, so the rule is checked with that push off)
-    mesh = lowered_shared(shared_dir, "rand_UHIWZWT994")
-    r = drape(mesh, mean_all, replace(CFG, sweep_contact=False), "cpu", "garment", max_frames=600)
+    r = tight_sleeves(sweep_contact=False)
     assert r.success and r.static and r.max_stitch_gap_cm < 0.7, r  # 6 mm at 3 cm
-    pinned = drape(mesh, mean_all, replace(CFG, open_seam_friction=CFG.friction, sweep_contact=False), "cpu",
-                   "garment", max_frames=600)
+    pinned = tight_sleeves(sweep_contact=False, open_seam_friction=CFG.friction)
     assert pinned.label == "stitches_open", pinned
 
 
-def test_seams_close_over_the_body_within_each_sweep(mean_all, shared_dir):
+def test_seams_close_over_the_body_within_each_sweep(tight_sleeves):
     # rand_UHIWZWT994's sleeves end narrower than the forearm they sit on: the tight fabric pulls
     # the sleeve seam into the arm in every sweep. Pushed out only after the sweeps, the seam was
     # closed inside the arm by the stitches and opened again by the push, every substep
     # (stitches_open at 1 cm, 1.9 cm). Pushed out between the fabric and the stitches of each
     # sweep, it closes over the arm
-    mesh = lowered_shared(shared_dir, "rand_UHIWZWT994")
-    r = drape(mesh, mean_all, CFG, "cpu", "garment", max_frames=600)
+    r = tight_sleeves()
     assert r.success and r.max_stitch_gap_cm < 0.2, r
-    after = drape(mesh, mean_all, replace(CFG, sweep_contact=False), "cpu", "garment", max_frames=600)
+    after = tight_sleeves(sweep_contact=False)
     assert after.max_stitch_gap_cm > 0.5, after
 
 
