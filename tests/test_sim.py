@@ -614,15 +614,19 @@ def test_cuda_drape_matches_cpu(mean_all, skirt_and_shirt):
 
 def test_panels_pass_through_the_arms_while_sewing():
     """A tube skirt whose side seams close across two "arm" boxes: with the arms' faces labelled,
-    the seams close through them (GarmentCode's body collision filters); unlabelled, they stall."""
+    the seams close through them with `sewing_ignores=ARMS` (GarmentCode's body collision filters);
+    unlabelled, or with the default (no part ignored), they stall."""
     parts = [box_body()] + [box_body((8.0, 20.0, 10.0), (side * 21.0, 95.0, 0.0)) for side in (-1, 1)]
     v = np.concatenate([p.vertices for p in parts])
     f = np.concatenate([p.faces + 8 * k for k, p in enumerate(parts)])
     labels = np.repeat([0, 1, 2], [len(p.faces) for p in parts])
     body = Body(v, f, "box with arms", labels, ("body", "right_arm", "left_arm"))
     plain = Body(v, f, "box with unlabelled arms")
-    sewn = drape(tube(), body, CFG, max_frames=40)
-    stalled = drape(tube(), plain, CFG, max_frames=40)
+    filtered = replace(CFG, sewing_ignores=ARMS)
+    sewn = drape(tube(), body, filtered, max_frames=40)
+    stalled = drape(tube(), plain, filtered, max_frames=40)
+    blocked = drape(tube(), body, CFG, max_frames=40)  # the default: no part is passed through
+    assert blocked.max_stitch_gap_cm > CFG.max_stitch_gap
     assert sewn.max_stitch_gap_cm < CFG.stitch_tolerance
     assert stalled.max_stitch_gap_cm > CFG.max_stitch_gap
 

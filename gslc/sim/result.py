@@ -5,8 +5,6 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from .body import ARMS
-
 # GarmentCode's labels (its sim stats "fails"), plus the solver's own numeric failures
 SUCCESS = "success"
 STATIC_EQUILIBRIUM = "static_equilibrium"  # not static by the last frame
@@ -82,9 +80,12 @@ class SimConfig:
     self_filter_edges: float = 3.0  # same-panel cloth this many mean edge lengths apart in the pattern never collides
     friction: float = 0.5  # GarmentCode body_friction
     # body parts that panels other than sleeves and cuffs pass through while sewing (GarmentCode's
-    # body collision filters); needs a body with part labels (the mannequin's, or
-    # load_body(..., segmentation=...)); () turns it off
-    sewing_ignores: tuple[str, ...] = ARMS
+    # body collision filters, e.g. body.ARMS); needs a body with part labels (the mannequin's, or
+    # load_body(..., segmentation=...)). Off: at 1 cm a torso free to enter the arm while its
+    # armhole is sewn ends up inside the sleeve wrapped on that arm, and stays crossed through it
+    # (self-crossing edges with the arms ignored → without: rand_ZXA3SLA5GM 436 → 272,
+    # rand_MU0ZJ4O99P 394 → 13, rand_HVXDJMW7HM 570 → 89, rand_GO7Z55HPQA 461 → 47)
+    sewing_ignores: tuple[str, ...] = ()
     closing_friction: float = 0.1  # while the stitches close, so seams slide over shoulders
     # after sewing, while a seam is still more than max_stitch_gap open: the stiff stitches then pull
     # the panels around the limb, and full friction pins the panel whose seam edge landed first
