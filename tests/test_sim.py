@@ -422,10 +422,12 @@ def test_open_seams_slide_until_closed(tight_sleeves):
     # round the arm while the other stays pinned, and the seam stays open (stitches_open). With
     # the sewing friction kept until every seam is within max_stitch_gap, the panels slide and
     # the seam closes. (At 3 cm the push of the seams in each sweep closes it under full friction
-    # too, so the rule is checked with that push off)
-    r = tight_sleeves(sweep_contact=False)
+    # too, so the rule is checked with that push off; and with the torso passing through the arms
+    # while sewing, as when the rule was found: by default the seam closes to 9.4 mm, but 3 cm
+    # chords then cross the forearm, 39 edges)
+    r = tight_sleeves(sweep_contact=False, sewing_ignores=ARMS)
     assert r.success and r.static and r.max_stitch_gap_cm < 0.7, r  # 6 mm at 3 cm
-    pinned = tight_sleeves(sweep_contact=False, open_seam_friction=CFG.friction)
+    pinned = tight_sleeves(sweep_contact=False, sewing_ignores=ARMS, open_seam_friction=CFG.friction)
     assert pinned.label == "stitches_open", pinned
 
 
