@@ -573,13 +573,13 @@ def test_cli_sim_writes_mesh_report_and_summary(tmp_path):
 
 
 def test_cli_sim_shirt_on_mean_all_with_segmentation(tmp_path, body_obj, shared_dir):
-    """`--segmentation` lets the shirt's panels pass the arms while sewing: it drapes."""
+    """`--pass-through-arms --segmentation` lets the shirt's torso pass the arms while sewing: it drapes."""
     from gslc.cli import main
 
     out = tmp_path / "out"
     seg = shared_dir / "bodies" / "ggg_body_segmentation.json"
     rc = main(["sim", str(SHIRT), "-o", str(out), "--body", str(body_obj), "--segmentation", str(seg),
-               "--resolution", "3", "--frames", "1100", "-q"])  # it settles by frame ~950
+               "--pass-through-arms", "--resolution", "3", "--frames", "1100", "-q"])  # it settles by frame ~950
     report = json.loads((out / "rand_51JWFTSYE7.sim.json").read_text())
     assert (rc, report["label"]) == (0, "success")
     assert report["max_stitch_gap_cm"] < 0.5
@@ -591,6 +591,9 @@ def test_cli_sim_usage_errors(tmp_path, capsys):
     assert main(["sim", str(tmp_path / "missing.gsl.json"), "-o", str(tmp_path)]) == 2
     assert main(["sim", str(SHIRT), "-o", str(tmp_path), "--resolution", "0"]) == 2
     assert main(["sim", str(SHIRT), "-o", str(tmp_path), "--body", str(tmp_path / "nobody.obj")]) == 2
+    assert main(["sim", str(SHIRT), "-o", str(tmp_path), "--body", str(tmp_path / "nobody.obj"),
+                 "--pass-through-arms"]) == 2
+    assert "needs --segmentation" in capsys.readouterr().err
 
 
 def test_cli_sim_stops_when_it_cannot_write(tmp_path, capsys):

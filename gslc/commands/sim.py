@@ -31,7 +31,11 @@ def add_arguments(name, p):
     p.add_argument("--up-axis", default="y", choices=("y", "z"), help="up axis of --body (default y)")
     p.add_argument("--segmentation", metavar="JSON",
                    help="vertex segmentation of --body (GarmentCode's ggg_body_segmentation.json for the "
-                        "mean_all bodies): lets panels pass the arms while the seams close")
+                        "mean_all bodies), for --pass-through-arms")
+    p.add_argument("--pass-through-arms", action="store_true",
+                   help="while the seams close, panels other than sleeves and cuffs pass through the arms "
+                        "(GarmentCode's body collision filter; a loaded --body needs --segmentation). Off by "
+                        "default: at 1 cm it leaves tops crossed through their own sleeves")
     p.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N (default cpu)")
     p.add_argument("--frames", type=int, default=None, help="frame limit (default: the protocol's 2400)")
     p.add_argument("--resolution", type=float, default=1.0, help="mesh edge length in cm (default 1)")
@@ -100,6 +104,9 @@ def run(name, args) -> int:
     except ImportError as e:
         print(f"gslc sim: needs warp-lang ({e}); install with `pip install -e '.[sim]'`", file=sys.stderr)
         return 2
+    if args.pass_through_arms and args.body and not args.segmentation:
+        print("gslc sim: --pass-through-arms needs --segmentation for --body (which faces are arms)", file=sys.stderr)
+        return 2
     try:
         device = sim.resolve_device(args.device)
         body = (sim.load_body(args.body, args.body_units, args.up_axis, segmentation=args.segmentation)
@@ -109,6 +116,8 @@ def run(name, args) -> int:
         return 2
 
     config = sim.SimConfig().with_physical_gravity() if args.physical_gravity else sim.SimConfig()
+    if args.pass_through_arms:
+        config = replace(config, sewing_ignores=sim.ARMS)
     meshes = [_lower_file(f, args.resolution) for f in files]
     tty = sys.stderr.isatty() and not args.quiet
 

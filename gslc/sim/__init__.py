@@ -16,10 +16,10 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from ..boxmesh import BoxMesh
-from .body import Body, MEAN_ALL, load_body, mannequin
+from .body import ARMS, Body, MEAN_ALL, load_body, mannequin
 from .result import CRASHES, LABELS, SUCCESS, DrapeResult, SimConfig, classify
 
-__all__ = ["Body", "DrapeResult", "LABELS", "MEAN_ALL", "SimConfig", "available_devices", "drape", "drape_many",
+__all__ = ["ARMS", "Body", "DrapeResult", "LABELS", "MEAN_ALL", "SimConfig", "available_devices", "drape", "drape_many",
            "load_body", "mannequin"]
 
 
