@@ -668,3 +668,33 @@ def test_held_vertices_may_rise_while_sewing_and_keep_their_height_after():
 
     assert held(phase=2) == [12.0, 10.0, 12.0]  # sewing: above stays, below is lifted, unheld free
     assert held(phase=1) == [10.0, 10.0, 12.0]  # after sewing: the height, exactly
+
+
+def test_panels_placed_on_each_other_skip_contact_while_sewing(mean_all, shared_dir):
+    # rand_UIU5CN59AW's skirt tiers are placed in the plane of the skirt they hang on: which side
+    # of the skirt each tier vertex takes is rounding noise, and self contact kept it (14,334
+    # crossing edges after one frame at 1 cm). Those panel pairs do not collide while sewing
+    from gslc.sim.solver import BatchSolver
+
+    mesh = lowered_shared(shared_dir, "rand_UIU5CN59AW")
+    cloth = build_cloth(mesh)
+    names = list(mesh.panel_names)
+    skirt, tier = names.index("skirt_back"), names.index("skirt_back_0")
+    assert cloth.placed_overlaps[skirt, tier] and cloth.placed_overlaps[tier, skirt]
+    assert not cloth.placed_overlaps[names.index("wb_front"), names.index("skirt_front")]  # sewn, not stacked
+    assert not build_cloth(lowered(SHIRT)).placed_overlaps.any()
+
+    solver = BatchSolver([cloth], mean_all, CFG, "cpu")
+    tier_vertices = np.flatnonzero(cloth.panel == tier)
+    face_panel = cloth.panel[cloth.faces[:, 0]]
+
+    def skirt_candidates():
+        cand, n = solver.cand.numpy(), solver.n_cand.numpy()
+        return sum(int((face_panel[cand[i, :n[i]]] == skirt).sum()) for i in tier_vertices)
+
+    solver.frame()  # sewing
+    assert solver.h_closing[0] and skirt_candidates() == 0
+    solver.h_closing[0] = 0
+    solver._upload()
+    solver.frame()  # sewn: the tier rests on the skirt
+    assert skirt_candidates() > 0

@@ -40,6 +40,7 @@ class Cloth:
     panel: np.ndarray  # (V,) panel index
     area: float  # cm², from the 2D pattern
     through_arms: np.ndarray  # (V,) bool: not on a sleeve or cuff panel (passes through the arms while sewing)
+    placed_overlaps: np.ndarray  # (P, P) bool: panels lying on each other as placed (see _placed_overlaps)
 
     @property
     def n_vertices(self) -> int:
@@ -239,7 +240,33 @@ def build_cloth(mesh: BoxMesh, attachment_labels: tuple[str, ...] = (), density:
     return Cloth(positions, faces, inv_mass, edges, edge_rest, ij[order], rest[order], kind[order], offsets,
                  seam, partner_offsets, partners, attached, np.asarray(mesh.uv, dtype=np.float64),
                  np.asarray(mesh.vertex_panel, dtype=np.int64), float(tri_area.sum()),
-                 _through_arms(mesh))
+                 _through_arms(mesh), _placed_overlaps(mesh, seam, float(np.mean(edge_rest)) if len(edge_rest) else 1.0))
+
+
+def _placed_overlaps(mesh: BoxMesh, seam: np.ndarray, mean_edge: float, min_pairs: int = 3) -> np.ndarray:
+    """Pairs of panels placed on top of each other: at least `min_pairs` vertices of one within a
+    quarter of a mean edge of a vertex of the other, seam vertices left out (seams may be placed
+    closed). GarmentCode places some layers in one plane (a skirt's tiers on the skirt, flared
+    trouser cuffs on each other, long sleeves' cuffs on a skirt at hip height): which side of the
+    other each vertex takes is then rounding noise, and self contact keeps whatever it took
+    (rand_UIU5CN59AW: 14,334 crossing edges after one frame at 1 cm, none as placed)."""
+    from scipy.spatial import cKDTree
+
+    n_panels = len(mesh.panel_names)
+    overlaps = np.zeros((n_panels, n_panels), dtype=bool)
+    x = np.asarray(mesh.vertices, dtype=np.float64)
+    panel = np.asarray(mesh.vertex_panel, dtype=np.int64)
+    free = np.ones(len(x), dtype=bool)
+    free[seam.reshape(-1)] = False
+    idx = np.flatnonzero(free)
+    pairs = cKDTree(x[idx]).query_pairs(0.25 * mean_edge, output_type="ndarray")
+    a, b = panel[idx[pairs[:, 0]]], panel[idx[pairs[:, 1]]]
+    other = a != b
+    counts = np.zeros((n_panels, n_panels), dtype=np.int64)
+    np.add.at(counts, (a[other], b[other]), 1)
+    counts = counts + counts.T
+    overlaps[counts >= min_pairs] = True
+    return overlaps
 
 
 ARM_PANEL_WORDS = ("sleeve", "cuff")  # panels that wrap an arm (GarmentCode's names: left_sleeve_f, sl_left_cuff_b)

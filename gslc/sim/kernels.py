@@ -180,6 +180,8 @@ def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.array[wp.uint64], fa
                             tri: wp.array[int], vgar: wp.array[int], active: wp.array[int],
                             partner_offsets: wp.array[int], partners: wp.array[int],
                             uv: wp.array[wp.vec2], panel: wp.array[int], filter_distance: wp.array[float], reach: float,
+                            closing: wp.array[int], overlaps: wp.array[int], overlap_start: wp.array[int],
+                            n_panels: wp.array[int],
                             cand: wp.array2d[int], cand_dist: wp.array2d[float], n_cand: wp.array[int]):
     """Broad phase, once per frame: for each vertex, the MAX_CANDIDATES nearest triangles of its
     garment (its BVH `cloth[g]`, whose faces start at `face_start[g]` in `tri`) within `reach`
@@ -188,7 +190,10 @@ def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.array[wp.uint64], fa
     the one the vertex was about to pass through (dress_pencil: 309 crossing edges; with the
     nearest, 212). Left out: triangles of the vertex's seam neighbourhood, and triangles of its
     own panel with a corner within `filter_distance[g]` of it in the flat pattern (gathers and
-    tight folds would otherwise fight their own neighbours forever).
+    tight folds would otherwise fight their own neighbours forever); and while sewing, triangles
+    of a panel placed on the vertex's own (`overlaps`, per garment a row-major panel × panel
+    table from `overlap_start[g]`; cloth._placed_overlaps): which side of it the vertex is on
+    is noise until the stitches have moved them apart.
     Sewing included: with no self contact while the stitches closed, a blouse's halves and its
     peplum passed through each other and stayed crossed (rand_3ZTDS7XSV1 at 1 cm: 505 crossing
     edges when sewn, 510 at the end; with it 242)."""
@@ -200,6 +205,9 @@ def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.array[wp.uint64], fa
     p = x[i]
     pi = panel[i]
     ui = uv[i]
+    np_g = n_panels[g]
+    row = overlap_start[g] + (pi - 1000 * g) * np_g - 1000 * g
+    sewing = closing[g] != 0
     ext = wp.vec3(reach)
     query = wp.mesh_query_aabb(cloth[g], p - ext, p + ext)
     local = int(0)
@@ -212,6 +220,8 @@ def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.array[wp.uint64], fa
         if excluded(i, a, b, c, partner_offsets, partners):
             continue
         if panel[a] == pi and wp.length(uv[a] - ui) < filter_distance[g]:
+            continue
+        if sewing and overlaps[row + panel[a]] != 0:
             continue
         bary = closest_bary(p, x[a], x[b], x[c])
         q = x[a] * bary[0] + x[b] * bary[1] + x[c] * bary[2]

@@ -151,6 +151,9 @@ class BatchSolver:
         self.partners = _wp(partners.astype(np.int32), int, d)
         self.uv = _wp(np.concatenate([c.uv for c in cloths]), wp.vec2, d)
         self.panel = _wp(np.concatenate([c.panel + 1000 * g for g, c in enumerate(cloths)]).astype(np.int32), int, d)
+        self.overlaps = _wp(np.concatenate([c.placed_overlaps.reshape(-1) for c in cloths]).astype(np.int32), int, d)
+        self.overlap_start = _wp(np.cumsum([0] + [c.placed_overlaps.size for c in cloths[:-1]]).astype(np.int32), int, d)
+        self.n_panels = _wp(np.array([len(c.placed_overlaps) for c in cloths], dtype=np.int32), int, d)
         self.filter_distance = _wp([cfg.self_filter_edges * float(np.mean(c.edge_rest)) for c in cloths], float, d)
         # one BVH per garment over its own triangles (indices into the shared positions)
         self.cloth_meshes = [wp.Mesh(points=self.x, indices=_wp(faces[a:b].reshape(-1).astype(np.int32), int, d))
@@ -235,7 +238,8 @@ class BatchSolver:
             wp.launch(K.collect_self_candidates, n,
                       [self.x, self.cloth_ids, self.face_start, self.tri, self.vgar, self.active,
                        self.partner_offsets, self.partners, self.uv, self.panel, self.filter_distance,
-                       cfg.self_thickness + cfg.frame_margin, self.cand, self.cand_dist, self.n_cand], device=d)
+                       cfg.self_thickness + cfg.frame_margin, self.closing, self.overlaps, self.overlap_start,
+                       self.n_panels, self.cand, self.cand_dist, self.n_cand], device=d)
         if cfg.stitch_via_reach > 0 and len(self.con_rest):
             wp.launch(K.stitch_vias, len(self.con_rest),
                       [self.con_ij, self.con_kind, self.x, self.inv_mass, self.vgar, self.active, self.closing,
