@@ -206,7 +206,7 @@ def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.array[wp.uint64], fa
     pi = panel[i]
     ui = uv[i]
     np_g = n_panels[g]
-    row = overlap_start[g] + (pi - 1000 * g) * np_g - 1000 * g
+    row = overlap_start[g] + (pi - 1000 * g) * np_g - 1000 * g  # panel ids: garment-local + 1000 g (BatchSolver)
     sewing = closing[g] != 0
     ext = wp.vec3(reach)
     query = wp.mesh_query_aabb(cloth[g], p - ext, p + ext)
