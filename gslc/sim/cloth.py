@@ -253,7 +253,6 @@ def _placed_overlaps(mesh: BoxMesh, seam: np.ndarray, mean_edge: float, min_pair
     from scipy.spatial import cKDTree
 
     n_panels = len(mesh.panel_names)
-    overlaps = np.zeros((n_panels, n_panels), dtype=bool)
     x = np.asarray(mesh.vertices, dtype=np.float64)
     panel = np.asarray(mesh.vertex_panel, dtype=np.int64)
     free = np.ones(len(x), dtype=bool)
@@ -264,9 +263,7 @@ def _placed_overlaps(mesh: BoxMesh, seam: np.ndarray, mean_edge: float, min_pair
     other = a != b
     counts = np.zeros((n_panels, n_panels), dtype=np.int64)
     np.add.at(counts, (a[other], b[other]), 1)
-    counts = counts + counts.T
-    overlaps[counts >= min_pairs] = True
-    return overlaps
+    return counts + counts.T >= min_pairs
 
 
 ARM_PANEL_WORDS = ("sleeve", "cuff")  # panels that wrap an arm (GarmentCode's names: left_sleeve_f, sl_left_cuff_b)
