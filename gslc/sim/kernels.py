@@ -173,6 +173,9 @@ def excluded(i: int, a: int, b: int, c: int, partner_offsets: wp.array[int], par
 
 
 MAX_CANDIDATES = wp.constant(8)
+# a batch's panel ids are garment-local + this × garment (BatchSolver.panel): distinct across
+# garments for the same-panel filter, and local again for the per-garment overlap table
+PANEL_ID_STRIDE = wp.constant(1000)
 
 
 @wp.kernel
@@ -205,8 +208,8 @@ def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.array[wp.uint64], fa
     p = x[i]
     pi = panel[i]
     ui = uv[i]
-    np_g = n_panels[g]
-    row = overlap_start[g] + (pi - 1000 * g) * np_g - 1000 * g  # panel ids: garment-local + 1000 g (BatchSolver)
+    first_panel = PANEL_ID_STRIDE * g
+    row = overlap_start[g] + (pi - first_panel) * n_panels[g]
     sewing = closing[g] != 0
     ext = wp.vec3(reach)
     query = wp.mesh_query_aabb(cloth[g], p - ext, p + ext)
@@ -221,7 +224,7 @@ def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.array[wp.uint64], fa
             continue
         if panel[a] == pi and wp.length(uv[a] - ui) < filter_distance[g]:
             continue
-        if sewing and overlaps[row + panel[a]] != 0:
+        if sewing and overlaps[row + panel[a] - first_panel] != 0:
             continue
         bary = closest_bary(p, x[a], x[b], x[c])
         q = x[a] * bary[0] + x[b] * bary[1] + x[c] * bary[2]

@@ -150,7 +150,7 @@ class BatchSolver:
         self.partner_offsets = _wp(partner_offsets.astype(np.int32), int, d)
         self.partners = _wp(partners.astype(np.int32), int, d)
         self.uv = _wp(np.concatenate([c.uv for c in cloths]), wp.vec2, d)
-        self.panel = _wp(np.concatenate([c.panel + 1000 * g for g, c in enumerate(cloths)]).astype(np.int32), int, d)
+        self.panel = _wp(np.concatenate([c.panel + K.PANEL_ID_STRIDE * g for g, c in enumerate(cloths)]).astype(np.int32), int, d)
         self.overlaps = _wp(np.concatenate([c.placed_overlaps.reshape(-1) for c in cloths]).astype(np.int32), int, d)
         self.overlap_start = _wp(np.cumsum([0] + [c.placed_overlaps.size for c in cloths[:-1]]).astype(np.int32), int, d)
         self.n_panels = _wp(np.array([len(c.placed_overlaps) for c in cloths], dtype=np.int32), int, d)
