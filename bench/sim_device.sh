@@ -5,6 +5,7 @@
 #   bench/sim_device.sh prepare     # here: fills the ignored folder device/ (see below)
 #   bench/sim_device.sh install     # there: unpacks warp-lang and the small wheels into /tmp/site
 #   bench/sim_device.sh bench ARGS  # there: PYTHONPATH=/tmp/site python bench/sim.py ARGS
+#   bench/sim_device.sh pass        # there: install, then one full pass of the working tree's solver (below)
 #   bench/sim_device.sh edit ARGS   # there: the same for bench/edit.py (e.g. 10 --sim --drapable --resolution 1 --device cuda)
 #   (a pass's failures again, with a variant: bench ... --failures-of bench/results/REPORT.json --set FIELD=VALUE)
 #
@@ -58,6 +59,23 @@ EOF
     shift
     PYTHONPATH=/tmp/site:. PYTHONUNBUFFERED=1 python3 bench/sim.py --garments device/garments \
       --body device/data/mean_all.obj --segmentation device/data/ggg_body_segmentation.json "$@"
+    ;;
+  pass)
+    # One call, everything under $OUT: the 164 at the protocol in batches of 82 (refilled), then one
+    # garment at a time on every third of them (name order) for the latency median, for what is left
+    # of the call's 10 minutes; failing garments' draped meshes come back as failures.tar.gz (the
+    # pictures are rendered from them afterwards, on any machine: bench/render_failures.py).
+    : "${OUT:?set OUT}"
+    "$0" install
+    { nvidia-smi -L; cat device/whl/COMMIT; date -u; } > "$OUT/machine.txt"
+    timeout "${BATCHED_S:-400}" "$0" bench --device cuda --resolution 1 --mode batched --batch 82 \
+      --json "$OUT/batched.json" --save-failures /tmp/failures > "$OUT/batched.log" 2>&1 || echo "batched: exit $?" >> "$OUT/batched.log"
+    tail -n 4 "$OUT/batched.log"
+    tar czf "$OUT/failures.tar.gz" -C /tmp failures 2>/dev/null || true
+    timeout "${SEQUENTIAL_S:-120}" "$0" bench --device cuda --resolution 1 --mode sequential \
+      --only $(ls device/garments | sed 's/.gsl.json$//' | awk 'NR % 3 == 1') \
+      --json "$OUT/sequential.json" > "$OUT/sequential.log" 2>&1 || echo "sequential: exit $?" >> "$OUT/sequential.log"
+    tail -n 4 "$OUT/sequential.log"
     ;;
   edit)
     shift
