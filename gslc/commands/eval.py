@@ -15,9 +15,10 @@ from ..parse import read_file
 from ..readiness import readiness
 from ..repair import repair_parsed
 from ..metrics import as_dict, evaluate, summarize
+from ..metrics.drape import DrapeCache, default_cache_dir, drape_pairs, drape_summary
 from .. import batch
 from ._common import add_batch_arguments, jobs_of, print_batch_error, report_item
-from ._types import FRAMES, RESOLUTION_CM
+from .sim import add_drape_arguments, drape_settings
 
 HELP = {"eval": "compare predicted garments with ground truth (2D Chamfer, IoU, stitch accuracy, ...)"}
 SUFFIXES = (".gsl.json", "_specification.json")
@@ -29,12 +30,16 @@ def add_arguments(name, p):
     p.add_argument("--format", choices=("table", "json", "csv"), default="table")
     p.add_argument("--per-garment", action="store_true", help="one row per garment")
     p.add_argument("--sim", action="store_true",
-                   help="also drape prediction and ground truth: draping success and 3D Chamfer")
-    p.add_argument("--body", help="body mesh for --sim (default: the built-in mannequin)")
-    p.add_argument("--body-units", default="m", choices=("m", "dm", "cm"), help="units of --body (default m)")
-    p.add_argument("--device", default="cpu", help="--sim device: cpu or cuda (default cpu)")
-    p.add_argument("--resolution", type=RESOLUTION_CM, default=2.0, help="--sim lowering resolution, cm (default 2)")
-    p.add_argument("--frames", type=FRAMES, default=None, help="--sim frame limit (default: the protocol's)")
+                   help="also drape prediction and ground truth (the flags below, as `gslc sim` takes them): "
+                        "draping success, also where the ground truth drapes, and 3D Chamfer")
+    add_drape_arguments(p)
+    p.add_argument("--cache", metavar="DIR",
+                   help="--sim: folder of cached ground-truth drapes (default $XDG_CACHE_HOME/gslc/drapes "
+                        "or ~/.cache/gslc/drapes)")
+    p.add_argument("--no-cache", action="store_true", help="--sim: drape every ground truth, read and write no cache")
+    p.add_argument("--save-meshes", metavar="DIR",
+                   help="--sim: write the draped meshes there, NAME.pred.obj and NAME.gt.obj, mirroring the "
+                        "ground-truth tree")
     add_batch_arguments(p, writes=False)
 
 
@@ -137,12 +142,23 @@ def run(name, args) -> int:
     if not common:
         print("gslc eval: no prediction has a ground truth of the same name", file=sys.stderr)
         return 2
-    if args.sim:  # what draping needs is checked before hours of scoring
-        problem = _sim_problem(args)
-        if problem:
-            print(f"gslc eval: {problem}", file=sys.stderr)
-            return 2
     tasks = [batch.Task(batch.Item(pred[k], Path(k)), ()) for k in common]
+    drape = None
+    if args.sim:  # what draping needs is checked before hours of scoring
+        try:
+            drape = drape_settings(args)
+            mesh_tasks = _mesh_tasks(tasks, args) if args.save_meshes else None
+        except ImportError as e:
+            print(f"gslc eval: --sim needs warp-lang ({e}); install with `pip install -e '.[sim]'`", file=sys.stderr)
+            return 2
+        except (OSError, ValueError) as e:
+            print(f"gslc eval: --sim: {e}", file=sys.stderr)
+            return 2
+        except batch.BatchError as e:
+            return print_batch_error(e)
+    elif args.save_meshes:
+        print("gslc eval: --save-meshes needs --sim (it writes the draped meshes)", file=sys.stderr)
+        return 2
     results: dict[str, Scored] = {}
 
     def collect(task, out, write):
@@ -157,109 +173,140 @@ def run(name, args) -> int:
         return 2
     loaded = [results[k].loaded for k in common]
     scores = [results[k].score for k in common if results[k].score is not None]
-    pairs = [(k, results[k].loaded, results[k].gt) for k in common if results[k].score is not None]
     n = len(common)
     if not scores:
         print(f"gslc eval: none of the {n} prediction(s) could be evaluated "
               f"({sum(x.parsed_json for x in loaded)} parsed, {sum(x.repaired_ready for x in loaded)} ready after "
               f"repair): no metrics to report", file=sys.stderr)
         return 1
-    summary = summarize(scores)
-    summary.extra = {"predictions": n, "unmatched_predictions": len(set(pred) - set(gt)),
-                     "parse_valid": sum(x.parsed_json for x in loaded) / n * 100,
-                     "strict_ready": sum(x.strict_ready for x in loaded) / n * 100,
-                     "repaired_ready": sum(x.repaired_ready for x in loaded) / n * 100,
-                     "evaluated": len(scores) / n * 100}
-    if args.sim:
-        summary.extra.update(_drape_metrics(pairs, scores, args))
-    _print(summary, scores, args)
+    report = as_dict(summarize(scores))
+    report.update(predictions=n, unmatched_predictions=len(set(pred) - set(gt)),
+                  parse_valid=sum(x.parsed_json for x in loaded) / n * 100,
+                  strict_ready=sum(x.strict_ready for x in loaded) / n * 100,
+                  repaired_ready=sum(x.repaired_ready for x in loaded) / n * 100,
+                  evaluated=len(scores) / n * 100)
+    rows = {s.name: as_dict(s) for s in scores}
+    if drape is not None:
+        try:
+            drapes = _drape(common, results, drape, mesh_tasks, args)
+        except batch.BatchError as e:
+            return print_batch_error(e)
+        report.update(drape_summary(drapes))
+        report["drape_cache"] = None if args.no_cache else str(_cache_dir(args))
+        for d in drapes:
+            if d.name in rows:
+                rows[d.name].update(d.row())
+    _print(report, list(rows.values()), args)
     return 0
 
 
-def _sim_problem(args) -> str | None:
-    """Why --sim cannot run (no warp-lang, no such device, an unreadable body), or None."""
+def _cache_dir(args) -> Path:
+    return Path(args.cache) if args.cache else default_cache_dir()
+
+
+def _mesh_tasks(tasks, args) -> list[batch.Task]:
+    """Where --save-meshes writes each pair's draped meshes (checked before anything is done)."""
+    def outputs(rel: Path) -> tuple[Path, ...]:
+        return rel.with_name(f"{rel.name}.pred.obj"), rel.with_name(f"{rel.name}.gt.obj")
+
+    return batch.plan([t.item for t in tasks], args.save_meshes, outputs, input_dirs=[args.pred, args.gt])
+
+
+def _drape(common, results, settings, mesh_tasks, args):
+    """Every pair draped (gslc.metrics.drape.drape_pairs), with a progress bar of the pairs done
+    and the predictions that failed to drape; the draped meshes written as each pair completes."""
+    from ..lower.export import obj_bytes
+
+    device, body, config = settings
+    pairs = [(k, results[k].loaded.garment if results[k].loaded.repaired_ready else None, results[k].gt)
+             for k in common]
+    progress = batch.Progress(len(pairs), "eval --sim", on=sys.stderr.isatty() and not args.quiet,
+                              unit=" garments", failures="failed to drape")
+    failed = 0
+    warned = []
+
+    def on_pair(i, d, m_pred, m_gt):
+        nonlocal failed
+        failed += not d.pred_success
+        if mesh_tasks is not None:
+            files = {}
+            for target, mesh, r in zip(mesh_tasks[i].targets, (m_pred, m_gt), (d.pred, d.gt)):
+                if mesh is not None:
+                    files[target] = obj_bytes(mesh, f"gslc eval --sim: {r.label} after {r.frames} frames")
+            batch.write_outcome(mesh_tasks[i], batch.Outcome(True, files))
+        progress.step(failed)
+
+    def on_cache_error(e: OSError):
+        if not warned:
+            warned.append(e)
+            progress.write(f"gslc eval: cannot write the drape cache ({e.filename or _cache_dir(args)}: "
+                           f"{e.strerror or e}); ground-truth drapes are not kept")
+
+    cache = None if args.no_cache else DrapeCache(_cache_dir(args))
     try:
-        from ..sim import load_body, resolve_device
-    except ImportError as e:
-        return f"--sim needs warp-lang ({e}); install with `pip install -e '.[sim]'`"
-    try:
-        resolve_device(args.device)
-        if args.body:
-            load_body(args.body, units=args.body_units)
-    except (OSError, ValueError) as e:
-        return f"--sim: {e}"
-    return None
-
-
-def _drape_metrics(pairs, scores, args) -> dict:
-    """Drape every repaired-ready prediction and its ground truth on one body; draping success
-    over all predictions (an unready one counts as a failure), 3D Chamfer where both draped."""
-    from ..lower import lower
-    from ..metrics import chamfer_3d, draping_success
-    from ..sim import drape, load_body, mannequin
-
-    body = load_body(args.body, units=args.body_units) if args.body else mannequin()
-    labels, chamfers = [], []
-    by_name = {s.name: s for s in scores}
-    for key, p, g_gt in pairs:
-        results = []
-        for g in ((p.garment if p.repaired_ready else None), g_gt):
-            try:
-                mesh = lower(g, args.resolution, merge=False) if g is not None else None
-            except ValueError:
-                mesh = None
-            results.append(drape(mesh, body, device=args.device, name=key, max_frames=args.frames)
-                           if mesh is not None else None)
-        r_pred, r_gt = results
-        labels.append(r_pred.label if r_pred is not None else "not_ready")
-        if r_pred is not None and r_gt is not None and r_pred.vertices is not None and r_gt.vertices is not None:
-            d = chamfer_3d(r_pred.vertices, r_pred.faces, r_gt.vertices, r_gt.faces)
-            chamfers.append(d)
-            by_name[key].panel_rows.append({"chamfer_3d_mm": d, "drape": r_pred.label, "drape_gt": r_gt.label})
-    return {"draping_success": draping_success(labels),
-            "chamfer_3d_mm": float(sum(chamfers) / len(chamfers)) if chamfers else None,
-            "drape_labels": {lab: labels.count(lab) for lab in sorted(set(labels))}}
+        with batch.interruptible():
+            return drape_pairs(pairs, body, config, device, args.resolution, args.frames, args.batch, cache,
+                               on_pair, on_cache_error)
+    finally:
+        progress.close()
 
 
 COLUMNS = ("chamfer_mm", "iou", "iou_garment", "stitch_accuracy", "stitch_precision", "stitch_recall",
            "stitch_f1", "placement_error_mm", "rotation_error_deg")
+SIM_COLUMNS = ("drape", "drape_gt", "chamfer_3d_mm")  # with --sim
 
 
-def _print(summary, scores, args):
+def _cell(v) -> str:
+    return "" if v is None else f"{v:.4f}" if isinstance(v, float) else str(v)
+
+
+def _print(report: dict, rows: list[dict], args):
+    """`report`: the summary (2D, reliability and, with --sim, draping metrics side by side);
+    `rows`: one dict per evaluated garment, the same way."""
+    sim_columns = SIM_COLUMNS if args.sim else ()
     if args.format == "json":
-        out = {"summary": as_dict(summary)}
+        out = {"summary": report}
         if args.per_garment:
-            out["garments"] = [as_dict(s) for s in scores]
+            out["garments"] = rows
         print(json.dumps(out, indent=1))
         return
     if args.format == "csv":
         buf = io.StringIO()
         w = csv.writer(buf)
-        w.writerow(("garment", "pred_panels", "gt_panels") + COLUMNS)
-        rows = scores if args.per_garment else []
-        for s in rows:
-            d = as_dict(s)
-            w.writerow([s.name, s.pred_panels, s.gt_panels] + [f"{d[c]:.4f}" for c in COLUMNS])
-        d = as_dict(summary)
-        w.writerow(["ALL", "", ""] + [f"{d[c]:.4f}" for c in COLUMNS])
+        w.writerow(("garment", "pred_panels", "gt_panels") + COLUMNS + sim_columns)
+        for d in rows if args.per_garment else []:
+            w.writerow([d["name"], d["pred_panels"], d["gt_panels"]] + [_cell(d[c]) for c in COLUMNS + sim_columns])
+        w.writerow(["ALL", "", ""] + [_cell(report[c]) for c in COLUMNS]
+                   + [_cell(report["draping_success"]), _cell(report["gt_draping_success"]),
+                      _cell(report["chamfer_3d_mm"])][:len(sim_columns)])
         sys.stdout.write(buf.getvalue())
         return
     if args.per_garment:
-        print(f"{'garment':24} {'panels':>9} " + " ".join(f"{c[:12]:>12}" for c in COLUMNS))
-        for s in scores:
-            d = as_dict(s)
-            print(f"{s.name[:24]:24} {s.pred_panels:>4}/{s.gt_panels:<4} " + " ".join(f"{d[c]:12.3f}" for c in COLUMNS))
-    e = summary.extra
-    print(f"{summary.garments} garments evaluated ({e['predictions']} predictions with a ground truth)")
-    print(f"  2D Chamfer        {summary.chamfer_mm:10.3f} mm")
-    print(f"  2D IoU            {summary.iou:10.2f} %   (garment-level {summary.iou_garment:.2f} %)")
-    print(f"  stitch accuracy   {summary.stitch_accuracy:10.2f} %   (precision {summary.stitch_precision:.2f}, "
-          f"recall {summary.stitch_recall:.2f}, F1 {summary.stitch_f1:.2f})")
-    print(f"  panel count acc.  {summary.panel_count_accuracy:10.2f} %")
-    print(f"  placement error   {summary.placement_error_mm:10.3f} mm, rotation {summary.rotation_error_deg:.3f} deg")
+        print(f"{'garment':24} {'panels':>9} " + " ".join(f"{c[:12]:>12}" for c in COLUMNS + sim_columns))
+        for d in rows:
+            print(f"{d['name'][:24]:24} {d['pred_panels']:>4}/{d['gt_panels']:<4} "
+                  + " ".join(f"{d[c]:12.3f}" for c in COLUMNS)
+                  + "".join(f" {_cell(d[c])[:12]:>12}" for c in sim_columns))
+    e = report
+    print(f"{e['garments']} garments evaluated ({e['predictions']} predictions with a ground truth)")
+    print(f"  2D Chamfer        {e['chamfer_mm']:10.3f} mm")
+    print(f"  2D IoU            {e['iou']:10.2f} %   (garment-level {e['iou_garment']:.2f} %)")
+    print(f"  stitch accuracy   {e['stitch_accuracy']:10.2f} %   (precision {e['stitch_precision']:.2f}, "
+          f"recall {e['stitch_recall']:.2f}, F1 {e['stitch_f1']:.2f})")
+    print(f"  panel count acc.  {e['panel_count_accuracy']:10.2f} %")
+    print(f"  placement error   {e['placement_error_mm']:10.3f} mm, rotation {e['rotation_error_deg']:.3f} deg")
     print(f"  parse valid       {e['parse_valid']:10.2f} %")
     print(f"  simulator-ready   {e['strict_ready']:10.2f} % strict, {e['repaired_ready']:.2f} % after repair")
-    if "draping_success" in e:
+    if args.sim:
+        n, ok = e["predictions"], e["gt_draped"]
+        labels = ", ".join(f"{k} {v}" for k, v in e["drape_labels"].items())
+        print(f"  draping success   {e['draping_success']:10.2f} %   ({e['draped']} of {n}: {labels})")
+        where = (f"{e['draping_success_gt_draped']:10.2f} %   ({e['draped_where_gt_draped']} of the {ok}"
+                 if ok else f"{'-':>10}     (none of the")
+        print(f"   where GT drapes  {where} whose ground truth drapes)")
+        gt_labels = ", ".join(f"{k} {v}" for k, v in e["gt_drape_labels"].items())
+        print(f"  GT draping        {e['gt_draping_success']:10.2f} %   ({ok} of {n}: {gt_labels}; "
+              f"{e['gt_drapes_from_cache']} from the cache)")
         c3 = e["chamfer_3d_mm"]
-        print(f"  draping success   {e['draping_success']:10.2f} %   ({', '.join(f'{k} {v}' for k, v in e['drape_labels'].items())})")
-        print(f"  3D Chamfer        {c3:10.3f} mm" if c3 is not None else "  3D Chamfer        (no pair draped)")
+        print(f"  3D Chamfer        {c3:10.3f} mm  (over the {e['chamfer_3d_pairs']} pairs that both drape)"
+              if c3 is not None else "  3D Chamfer        (no pair where both drape)")

@@ -27,6 +27,15 @@ def add_arguments(name, p):
     p.add_argument("inputs", nargs="+", metavar="INPUT", help="GSL documents or folders of *.gsl.json")
     p.add_argument("-o", "--output", required=True, metavar="DIR",
                    help="output folder (the input tree is mirrored under it)")
+    add_drape_arguments(p)
+    p.add_argument("--format", default="obj", choices=("obj", "ply", "glb"), help="draped mesh format")
+    p.add_argument("--quiet", "-q", action="store_true", help="no per-garment lines or progress on stderr")
+    add_batch_arguments(p, quiet=False, jobs=False)  # garments run together through --batch, not processes
+
+
+def add_drape_arguments(p) -> None:
+    """The flags that choose the body, the device and how garments drape (`gslc eval --sim`
+    drapes with the same ones); `drape_settings` reads them."""
     p.add_argument("--body", metavar="FILE", help="body mesh (OBJ, or what trimesh reads); "
                                                   "default: the built-in procedural mannequin")
     p.add_argument("--body-units", default="m", choices=("m", "dm", "cm", "mm"),
@@ -47,9 +56,22 @@ def add_arguments(name, p):
     p.add_argument("--physical-gravity", action="store_true",
                    help="g = 981 cm/s² without GarmentCode's drag and 25 cm/s cap (default: GarmentCode's "
                         "dynamics, 9.81 cm/s², as its simulator runs them)")
-    p.add_argument("--format", default="obj", choices=("obj", "ply", "glb"), help="draped mesh format")
-    p.add_argument("--quiet", "-q", action="store_true", help="no per-garment lines or progress on stderr")
-    add_batch_arguments(p, quiet=False, jobs=False)  # garments run together through --batch, not processes
+
+
+def drape_settings(args):
+    """(device, body, SimConfig) from the flags of `add_drape_arguments`. Raises ImportError without
+    warp-lang, ValueError or OSError for a device, body or combination of flags that cannot be had."""
+    from .. import sim
+
+    if args.pass_through_arms and args.body and not args.segmentation:
+        raise ValueError("--pass-through-arms needs --segmentation for --body (which faces are arms)")
+    device = sim.resolve_device(args.device)
+    body = (sim.load_body(args.body, args.body_units, args.up_axis, segmentation=args.segmentation)
+            if args.body else sim.mannequin())
+    config = sim.SimConfig().with_physical_gravity() if args.physical_gravity else sim.SimConfig()
+    if args.pass_through_arms:
+        config = replace(config, sewing_ignores=sim.ARMS)
+    return device, body, config
 
 
 def _lower_file(path: Path, resolution: float):
@@ -99,23 +121,14 @@ def run(name, args) -> int:  # numeric flags are checked by their argparse types
     stems = [t.targets[-1].name.removesuffix(".sim.json") for t in tasks]
     try:
         from .. import sim
+
+        device, body, config = drape_settings(args)
     except ImportError as e:
         print(f"gslc sim: needs warp-lang ({e}); install with `pip install -e '.[sim]'`", file=sys.stderr)
         return 2
-    if args.pass_through_arms and args.body and not args.segmentation:
-        print("gslc sim: --pass-through-arms needs --segmentation for --body (which faces are arms)", file=sys.stderr)
-        return 2
-    try:
-        device = sim.resolve_device(args.device)
-        body = (sim.load_body(args.body, args.body_units, args.up_axis, segmentation=args.segmentation)
-                if args.body else sim.mannequin())
     except (OSError, ValueError) as e:
         print(f"gslc sim: {e}", file=sys.stderr)
         return 2
-
-    config = sim.SimConfig().with_physical_gravity() if args.physical_gravity else sim.SimConfig()
-    if args.pass_through_arms:
-        config = replace(config, sewing_ignores=sim.ARMS)
     meshes = [_lower_file(t.item.src, args.resolution) for t in tasks]
     tty = sys.stderr.isatty() and not args.quiet
 

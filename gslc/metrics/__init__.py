@@ -255,7 +255,6 @@ class Summary:
     panel_count_accuracy: float
     placement_error_mm: float
     rotation_error_deg: float
-    extra: dict = field(default_factory=dict)  # reliability, draping, 3D Chamfer when computed
 
 
 def summarize(scores: list[GarmentScores]) -> Summary:
