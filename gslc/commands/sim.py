@@ -33,9 +33,11 @@ def add_arguments(name, p):
     add_batch_arguments(p, quiet=False, jobs=False)  # garments run together through --batch, not processes
 
 
-def add_drape_arguments(p) -> None:
+def add_drape_arguments(p, *, device: bool = True, batch: bool = True) -> None:
     """The flags that choose the body, the device and how garments drape (`gslc eval --sim`
-    drapes with the same ones); `drape_settings` reads them."""
+    drapes with the same ones, `gslc predict --sim` too, without --device, which it has for the
+    model and the drape, and --batch: it drapes each garment as it is generated); `drape_settings`
+    reads them."""
     p.add_argument("--body", metavar="FILE", help="body mesh (OBJ, or what trimesh reads); "
                                                   "default: the built-in procedural mannequin")
     p.add_argument("--body-units", default="m", choices=("m", "dm", "cm", "mm"),
@@ -48,11 +50,13 @@ def add_drape_arguments(p) -> None:
                    help="while the seams close, panels other than sleeves and cuffs pass through the arms "
                         "(GarmentCode's body collision filter; a loaded --body needs --segmentation). Off by "
                         "default: at 1 cm it leaves tops crossed through their own sleeves")
-    p.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N (default cpu)")
+    if device:
+        p.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N (default cpu)")
     p.add_argument("--frames", type=FRAMES, default=None, help="frame limit (default: the protocol's 2400)")
     p.add_argument("--resolution", type=RESOLUTION_CM, default=1.0, help="mesh edge length in cm (default 1)")
-    p.add_argument("--batch", type=int_in(1, 10_000), default=1, metavar="N",
-                   help="garments simulated together in one solve (GPU throughput; default 1)")
+    if batch:
+        p.add_argument("--batch", type=int_in(1, 10_000), default=1, metavar="N",
+                       help="garments simulated together in one solve (GPU throughput; default 1)")
     p.add_argument("--physical-gravity", action="store_true",
                    help="g = 981 cm/s² without GarmentCode's drag and 25 cm/s cap (default: GarmentCode's "
                         "dynamics, 9.81 cm/s², as its simulator runs them)")
