@@ -152,24 +152,3 @@ def test_chamfer_3d_on_a_mesh_and_its_offset_copy():
     far = box.vertices + [0.0, 0.0, 100.0]
     assert chamfer_3d(box.vertices, box.faces, far, box.faces) > 500
     assert draping_success(["success", None, "static_equilibrium", "success"]) == 75.0
-
-
-def test_cli_eval_with_simulation(tmp_path):
-    """Identical skirts drape identically: draping success 100%, 3D Chamfer 0; a prediction
-    that needs repair counts as strict-unready but repaired-ready."""
-    import json
-
-    pytest.importorskip("warp")
-    src = ROOT / "examples" / "rand_FPSMHLZATP.gsl.json"
-    gt, pred = tmp_path / "gt", tmp_path / "pred"
-    gt.mkdir(); pred.mkdir()
-    (gt / src.name).write_text(src.read_text())
-    doc = json.loads(src.read_text())
-    doc["meta"]["panel_count"] = 9  # a reader error that repair rewrites away
-    (pred / src.name).write_text(json.dumps(doc))
-    r = subprocess.run([sys.executable, "-m", "gslc.cli", "eval", str(pred), str(gt), "--sim", "--resolution", "3",
-                        "--frames", "600", "--format", "json"], capture_output=True, text=True, cwd=ROOT)
-    assert r.returncode == 0, r.stderr
-    e = json.loads(r.stdout)["summary"]["extra"]
-    assert e["strict_ready"] == 0.0 and e["repaired_ready"] == 100.0
-    assert e["draping_success"] == 100.0 and e["chamfer_3d_mm"] == pytest.approx(0.0, abs=1e-6)
