@@ -197,6 +197,7 @@ _CODES = [
     Code("GSL953", E, "not a vision-language model", "The model folder holds a text-only model (no image processor, or a configuration AutoModelForImageTextToText does not know): it cannot read the garment's images. Use a Qwen2-VL, Qwen2.5-VL or Qwen3-VL family checkpoint."),
     Code("GSL954", E, "model packages not installed", "`gslc predict` needs torch, torchvision and transformers, and constrained decoding a grammar engine (llguidance or xgrammar): `pip install 'gslc[model]'`. The message names what is missing."),
     Code("GSL955", W, "generation stopped at the token budget", "The model had not closed the document after `--max-new-tokens` tokens: the prefix was completed (GSL612) so the garment can still be decoded; raise the budget for the whole garment."),
+    Code("GSL956", E, "cannot drape the prediction", "`gslc predict --sim` (gslc.predict.simulation) cannot set up the drape: warp-lang is not installed (`pip install 'gslc[sim]'`), the device is not there (`--device cuda` without a CUDA device), the body or segmentation file cannot be read, or `--pass-through-arms` is given with `--body` but no `--segmentation`. It is refused before any model is loaded or garment generated (a body file that is not a mesh is GSL912)."),
 ]
 
 CODES: dict[str, Code] = {c.code: c for c in _CODES}

@@ -16,8 +16,9 @@ writes a GSL document. `Predictor` loads a `save_pretrained` folder with `AutoPr
 
 Afterwards: a document the token budget cut off is closed by `gslc.repair.complete_prefix`
 (GSL955, GSL612), then linted, repaired (`repair_text`), decoded to a GarmentCode
-specification and drawn (`gslc.render.pattern`). Nothing here downloads: the model folder is
-local. Import cost: torch and transformers are imported when a Predictor is made.
+specification and drawn (`gslc.render.pattern`); with a `Simulation`, the garment is lowered and
+draped (`gslc.sim`, `drape_prediction`). Nothing here downloads: the model folder is local.
+Import cost: torch and transformers are imported when a Predictor is made.
 """
 from __future__ import annotations
 
@@ -189,13 +190,20 @@ class Prediction:
     budget_hit: bool = False  # generation stopped at max_new_tokens with the document open
     constrained: bool = True
     disagreements: list[str] = field(default_factory=list)  # tokens engine and StreamValidator judged differently
-    seconds: dict = field(default_factory=dict)  # generate, post (decode + repair + lint)
+    seconds: dict = field(default_factory=dict)  # generate, post (decode + repair + lint), sim
+    drape: Any = None  # with a Simulation: the gslc.sim.DrapeResult (a `crashes` one when nothing could drape)
+    draped_mesh: Any = None  # ... and the lowered BoxMesh at its draped positions, when the solver ran
+
+    @property
+    def valid(self) -> bool:
+        return self.strict or self.repaired
 
     def report(self) -> dict:
         """The JSON report `gslc predict` writes beside the outputs."""
         return {"strict": self.strict, "repaired": self.repaired, "tokens": self.tokens,
                 "budget_hit": self.budget_hit, "constrained": self.constrained,
                 "disagreements": self.disagreements, "seconds": self.seconds,
+                "drape": None if self.drape is None else {"label": self.drape.label, "frames": self.drape.frames},
                 "diagnostics": [d.to_json() for d in self.diagnostics],
                 "changes": [d.to_json() for d in self.changes]}
 
@@ -223,7 +231,85 @@ def finish(raw: str, *, budget_hit: bool = False, filename: str | None = None) -
                       seconds={"post": round(time.perf_counter() - t0, 4)})
 
 
+# ------------------------------------------------------------------------------ the drape (--sim)
+
+SIM_EXTRA = "pip install 'gslc[sim]'"
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """How a prediction is draped: gslc.sim's body, Warp device and protocol (SimConfig), the
+    lowering resolution in cm and a frame limit (None: the protocol's). `simulation()` makes a
+    checked one; `gslc predict --sim` makes it from `gslc sim`'s flags."""
+
+    body: Any
+    device: str
+    config: Any
+    resolution: float = 1.0
+    max_frames: int | None = None
+
+
+def drape_error(e: Exception) -> DiagnosticError:
+    """Why a drape cannot be set up, coded GSL956: warp-lang missing (ImportError), a device that
+    is not there, a body or segmentation file that cannot be read, flags that do not go together
+    (OSError, ValueError). A body file that is not a mesh keeps its own GSL912."""
+    if isinstance(e, DiagnosticError):
+        return e
+    if isinstance(e, ImportError):
+        message, help = f"draping needs warp-lang ({e})", f"install the simulation extra: {SIM_EXTRA}"
+    elif isinstance(e, OSError):
+        message = f"cannot read {e.filename or 'the body'}: {e.strerror or e}"
+        help = "give an existing body mesh (--body) and segmentation (--segmentation)"
+    else:
+        message, help = str(e), "drape on a device that is there (--device cpu), or fix the flags the message names"
+    return DiagnosticError([make("GSL956", message, (), help=help)])
+
+
+def simulation(body=None, *, device: str = "cpu", config=None, resolution: float = 1.0,
+               max_frames: int | None = None) -> Simulation:
+    """Checked drape settings for `Predictor.predict(..., sim=...)`. `body`: a gslc.sim.Body, a
+    mesh file in metres with y up (`gslc.sim.load_body` reads others), or None for the procedural
+    mannequin; `config`: a gslc.sim.SimConfig, None for the protocol's. Raises DiagnosticError
+    (`drape_error`) before any generation, instead of after it."""
+    try:
+        from . import sim
+
+        dev = sim.resolve_device(device)
+        body = sim.mannequin() if body is None else body if isinstance(body, sim.Body) else sim.load_body(body)
+    except (ImportError, OSError, ValueError) as e:
+        raise drape_error(e) from None
+    return Simulation(body, dev, config or sim.SimConfig(), resolution, max_frames)
+
+
+def drape_prediction(pred: Prediction, sim: Simulation, name: str = "garment") -> Prediction:
+    """`pred` with its garment lowered and draped (`drape`, `draped_mesh`, seconds["sim"]). Only a
+    valid garment (strict or repaired) is draped, as `gslc sim` drapes only valid documents;
+    otherwise, or when it cannot be lowered, `drape` is a `crashes` result that says why."""
+    from .boxmesh import BoxMesh
+    from .lower import lower
+    from .sim import drape_many
+
+    t0 = time.perf_counter()
+    if pred.garment is None or not pred.valid:
+        mesh = ValueError("no valid garment to drape, even after repair (the report's diagnostics say why)")
+    else:
+        try:
+            mesh = lower(pred.garment, sim.resolution, merge=False)
+        except ValueError as e:  # LoweringError is one: drape_many reports it as a crash
+            mesh = e
+    result = drape_many([mesh], sim.body, sim.config, sim.device, [name], max_frames=sim.max_frames)[0]
+    draped = replace(mesh, vertices=result.vertices) \
+        if isinstance(mesh, BoxMesh) and result.vertices is not None else None
+    return replace(pred, drape=result, draped_mesh=draped,
+                   seconds={**pred.seconds, "sim": round(time.perf_counter() - t0, 4)})
+
+
 # ------------------------------------------------------------------------------ the model
+
+def default_device() -> str:
+    """Where a Predictor puts the model without `device`: cuda when torch has it, else cpu."""
+    return "cuda" if _require("torch", "gslc predict").cuda.is_available() else "cpu"
+
 
 def _model_error(code: str, folder, why: str) -> DiagnosticError:
     return DiagnosticError([make(code, f"{folder}: {why}", (),
@@ -257,7 +343,7 @@ class Predictor:
             raise _model_error("GSL953", folder, f"not an image-text-to-text model ({str(e).splitlines()[0]})") from None
         except (OSError, RuntimeError, KeyError) as e:
             raise _model_error("GSL952", folder, f"the weights do not load ({str(e).splitlines()[0]})") from None
-        self.device = device or ("cuda" if torch.cuda.is_available() else "cpu")
+        self.device = device or default_device()
         self.torch, self.processor, self.model = torch, processor, model.to(self.device).eval()
         self.tokenizer = processor.tokenizer
         self.constrained, self.whitespace = constrained, whitespace
@@ -270,8 +356,12 @@ class Predictor:
         return self.processor(text=[prompt], images=images, return_tensors="pt").to(self.device)
 
     def predict(self, front, back=None, *, max_new_tokens: int = DEFAULT_MAX_NEW_TOKENS, do_sample: bool = False,
-                temperature: float = 1.0, seed: int | None = None, filename: str | None = None) -> Prediction:
-        """One garment from its front (and back) view: paths or PIL images."""
+                temperature: float = 1.0, seed: int | None = None, filename: str | None = None,
+                sim: Simulation | bool | None = None) -> Prediction:
+        """One garment from its front (and back) view: paths or PIL images. `sim`: drape the
+        result too (a `Simulation`, or True for the mannequin on this predictor's device)."""
+        if sim is True:  # checked before generating: a drape that cannot run fails now, not after
+            sim = simulation(device=self.device)
         images = [load_image(front, "front image")] + ([load_image(back, "back image")] if back is not None else [])
         inputs = self.prompt_inputs(images)
         prompt_len = inputs["input_ids"].shape[1]
@@ -310,13 +400,17 @@ class Predictor:
         ended = bool(generated) and generated[-1] == eos
         raw = self.tokenizer.decode(generated, skip_special_tokens=True)
         pred = finish(raw, budget_hit=not ended and len(generated) >= max_new_tokens, filename=filename)
-        return replace(pred, tokens=len(generated), constrained=self.engine is not None,
+        pred = replace(pred, tokens=len(generated), constrained=self.engine is not None,
                        disagreements=disagreements, seconds={"generate": round(seconds, 4), **pred.seconds})
+        if sim:
+            name = Path(filename).name.removesuffix(".gsl.json") if filename else "garment"
+            pred = drape_prediction(pred, sim, name)
+        return pred
 
 
 def predict(front, back=None, *, model, **options) -> Prediction:
     """One-off prediction: `model` is a folder (loaded here) or a `Predictor`."""
-    generate_keys = ("max_new_tokens", "do_sample", "temperature", "seed", "filename")
+    generate_keys = ("max_new_tokens", "do_sample", "temperature", "seed", "filename", "sim")
     gen = {k: options.pop(k) for k in generate_keys if k in options}
     predictor = model if isinstance(model, Predictor) else Predictor(model, **options)
     return predictor.predict(front, back, **gen)
@@ -325,9 +419,17 @@ def predict(front, back=None, *, model, **options) -> Prediction:
 def garment_outputs(pred: Prediction, name: str, dpi: float = 100) -> dict[str, bytes]:
     """The files of one prediction, by suffix: the GSL document, its repair (when repair changed
     it into a valid garment), the GarmentCode specification, the JSON report (lint, repair,
-    rates, timings) and the 2D pattern picture."""
+    rates, timings) and the 2D pattern picture; when it was draped, the drape's report as
+    `gslc sim` writes it (.sim.json) and the draped mesh (.obj, when the solver ran)."""
     out = {".gsl.json": (pred.text or pred.raw).encode("utf-8"),
            ".report.json": (json.dumps(pred.report(), indent=2) + "\n").encode("utf-8")}
+    r = pred.drape
+    if r is not None:
+        out[".sim.json"] = (json.dumps(r.to_dict(), indent=1) + "\n").encode()
+        if pred.draped_mesh is not None:
+            from .lower.export import mesh_bytes
+
+            out[".obj"] = mesh_bytes(pred.draped_mesh, "obj", f"gslc predict --sim: {r.label}, {r.frames} frames on {r.device}")
     if pred.repaired_text is not None and pred.repaired_text != pred.text:
         out[".repaired.gsl.json"] = pred.repaired_text.encode("utf-8")
     if pred.garment is not None:
@@ -347,4 +449,5 @@ def garment_outputs(pred: Prediction, name: str, dpi: float = 100) -> dict[str, 
     return out
 
 
-__all__ = ["PROMPT", "Prediction", "Predictor", "predict", "finish", "messages", "load_image", "garment_outputs"]
+__all__ = ["PROMPT", "Prediction", "Predictor", "Simulation", "default_device", "drape_error", "drape_prediction", "finish",
+           "garment_outputs", "load_image", "messages", "predict", "simulation"]

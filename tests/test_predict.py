@@ -13,6 +13,7 @@ import json
 import math
 import random
 import shutil
+import sys
 
 import pytest
 
@@ -248,8 +249,6 @@ def test_bad_model_folders_are_coded_usage_errors(model_dir, images, tmp_path, c
 
 def test_no_grammar_engine_installed_names_the_extra(model_dir, monkeypatch):
     """Without llguidance and xgrammar (their imports fail as for packages not installed)."""
-    import sys
-
     for name in ("llguidance", "llguidance.hf", "llguidance.torch", "xgrammar"):
         monkeypatch.setitem(sys.modules, name, None)
     with pytest.raises(DiagnosticError) as e:
@@ -299,3 +298,84 @@ def test_one_training_step_on_the_trl_export_layout(model_dir, images, tmp_path)
     prompt_end = int((ids == trainer.processing_class.tokenizer.convert_tokens_to_ids("<|im_start|>")).nonzero()[-1])
     assert 0 < len(answer) < len(ids) and int(answer[0]) > prompt_end  # the loss is on the GSL answer only
     assert Predictor(out, constrained=False).model.config.model_type == "qwen2_vl"
+
+
+# ------------------------------------------------------------------------------ --sim: the drape
+
+SIM_FLAGS = ["--resolution", "4", "--frames", "5"]  # coarse and short: seconds on the CPU
+
+
+def test_a_valid_prediction_drapes_and_writes_the_drape_report():
+    """A real garment through the post-generation pipeline and the drape (the API): the solver
+    runs the frames asked for, the report is `gslc sim`'s, the mesh has its vertices; a
+    prediction that is no garment is a `crashes` drape that says why, never an exception."""
+    pytest.importorskip("warp", reason="the sim extra: pip install -e '.[sim]'")
+    from gslc.predict import drape_prediction, simulation
+    from gslc.sim import LABELS
+
+    sim = simulation(device="cpu", resolution=4, max_frames=5)
+    shirt = next(p for p in example_paths() if p.name == "rand_51JWFTSYE7.gsl.json").read_text()
+    pred = drape_prediction(finish(shirt), sim, "shirt")
+    files = garment_outputs(pred, "shirt")
+    report = json.loads(files[".sim.json"])
+    assert report["name"] == "shirt" and report["label"] in LABELS and report["frames"] == 5
+    assert report["n_vertices"] == pred.draped_mesh.n_vertices == files[".obj"].decode().count("\nv ") > 0
+    assert json.loads(files[".report.json"])["drape"] == {"label": report["label"], "frames": 5}
+    assert pred.seconds["sim"] > 0
+    garbage = drape_prediction(finish('{"meta": {"version": "1.0"}, "panels": ['), sim)
+    assert garbage.drape.label == "crashes" and "no valid garment" in garbage.drape.detail
+    assert ".obj" not in garment_outputs(garbage, "g") and ".sim.json" in garment_outputs(garbage, "g")
+
+
+def test_cli_sim_writes_the_drape_beside_the_outputs(model_dir, images, tmp_path, capsys):
+    """`gslc predict --sim` with the tiny model: its garbage is no garment to drape, so the drape
+    report says `crashes` with 0 frames, the run exits 1 and counts it; the Python API's sim=True
+    drapes on the predictor's device the same way."""
+    pytest.importorskip("warp", reason="the sim extra: pip install -e '.[sim]'")
+    from gslc.sim import LABELS
+
+    front, back = images
+    out = tmp_path / "out"
+    rc = main(["predict", str(front), "--back", str(back), "--model", str(model_dir), "-o", str(out),
+               "--max-new-tokens", "20", "--engine", "xgrammar", "-q", "--sim", *SIM_FLAGS])
+    err = capsys.readouterr().err
+    drape = json.loads((out / "dress_render.sim.json").read_text())
+    report = json.loads((out / "dress_render.report.json").read_text())
+    assert drape["label"] in LABELS and drape["frames"] == 0 and drape["device"] == "cpu"
+    assert report["drape"] == {"label": drape["label"], "frames": 0} and not report["repaired"]
+    assert rc == 1 and "draped 0/1" in err and "Traceback" not in err
+    pred = Predictor(model_dir, device="cpu", engine="xgrammar").predict(front, back, max_new_tokens=10, sim=True)
+    assert pred.drape.label == "crashes" and pred.drape.device == "cpu"
+
+
+def test_sim_bad_inputs_are_coded_usage_errors_before_the_model_loads(model_dir, images, tmp_path, capsys,
+                                                                      monkeypatch):
+    """A missing body, a file that is no mesh, --pass-through-arms without --segmentation, no CUDA
+    for --device cuda, no warp-lang: exit 2 with GSL956 (GSL912 for the non-mesh), nothing written,
+    and no model loaded (the model folder here does not exist: its GSL952 never shows)."""
+    pytest.importorskip("warp", reason="the sim extra: pip install -e '.[sim]'")
+    import gslc
+    from gslc.predict import simulation
+    from gslc.sim import available_devices
+
+    not_a_mesh = tmp_path / "body.obj"
+    not_a_mesh.write_text("this is not a mesh\n")
+    cases = [(["--body", str(tmp_path / "nobody.obj")], "GSL956"), (["--body", str(not_a_mesh)], "GSL912"),
+             (["--body", str(not_a_mesh), "--pass-through-arms"], "GSL956")]
+    if not any(d.startswith("cuda") for d in available_devices()):
+        cases.append((["--device", "cuda"], "GSL956"))
+    out = tmp_path / "out"
+    for flags, code in cases:
+        rc = main(["predict", str(images[0]), "--model", str(tmp_path / "no-model"), "-o", str(out), "--sim", *flags])
+        err = capsys.readouterr().err
+        assert rc == 2 and f"error[{code}]" in err, (flags, err)
+        assert "GSL952" not in err and "Traceback" not in err and not out.exists()
+    with pytest.raises(DiagnosticError) as e:
+        simulation(tmp_path / "nobody.obj")
+    assert e.value.diagnostics[0].code == "GSL956"
+    monkeypatch.setitem(sys.modules, "warp", None)  # as if warp-lang were not installed
+    monkeypatch.setitem(sys.modules, "gslc.sim", None)
+    monkeypatch.delattr(gslc, "sim")
+    assert main(["predict", str(images[0]), "--model", str(model_dir), "-o", str(out), "--sim"]) == 2
+    err = capsys.readouterr().err
+    assert "error[GSL956]" in err and "gslc[sim]" in err and not out.exists()
