@@ -43,13 +43,16 @@ def run_eval(pred, gt, *flags, env=None):
 
 @pytest.fixture(scope="module")
 def pairs(tmp_path_factory):
-    """x/a: a garment that drapes against itself; x/b: one that fails against itself; x/c: the
-    one that drapes predicted for the one that fails (b's ground truth again: one drape)."""
+    """x/a: a garment that drapes, predicted with a header error that repair rewrites away (so
+    strict-unready, repaired-ready); x/b: an unreadable prediction of one that fails to drape;
+    x/c: the one that drapes predicted for the one that fails (b's ground truth again: one drape)."""
     root = tmp_path_factory.mktemp("pairs")
-    for name, pred, gt in (("a", DRAPES, DRAPES), ("b", SLOW, SLOW), ("c", DRAPES, SLOW)):
-        for side, src in (("pred", pred), ("gt", gt)):
+    doc = json.loads(DRAPES.read_text())
+    doc["meta"]["panel_count"] = 9
+    for name, pred, gt in (("a", json.dumps(doc), DRAPES), ("b", "{", SLOW), ("c", DRAPES.read_text(), SLOW)):
+        for side, text in (("pred", pred), ("gt", gt.read_text())):
             (root / side / "x").mkdir(parents=True, exist_ok=True)
-            (root / side / "x" / f"{name}.gsl.json").write_text(src.read_text())
+            (root / side / "x" / f"{name}.gsl.json").write_text(text)
     return root
 
 
@@ -77,16 +80,17 @@ def test_success_is_reported_overall_and_where_the_ground_truth_drapes(first):
     out, _, _ = first
     s, g = out["summary"], rows(out)
     assert "extra" not in s  # draping metrics sit beside the 2D ones
+    assert set(g) == {"x/a", "x/c"} and s["garments"] == 2  # b's prediction cannot be read: no 2D scores
     assert (g["x/a"]["drape"], g["x/a"]["drape_gt"]) == ("success", "success")
-    assert (g["x/b"]["drape"], g["x/b"]["drape_gt"]) == ("static_equilibrium", "static_equilibrium")
     assert (g["x/c"]["drape"], g["x/c"]["drape_gt"]) == ("success", "static_equilibrium")
     assert (s["predictions"], s["draped"], s["gt_draped"], s["draped_where_gt_draped"]) == (3, 2, 1, 1)
-    assert s["draping_success"] == pytest.approx(200 / 3)
+    assert s["strict_ready"] == pytest.approx(100 / 3) and s["repaired_ready"] == pytest.approx(200 / 3)
+    assert s["draping_success"] == pytest.approx(200 / 3)  # the unreadable prediction counts as failed
     assert s["draping_success_gt_draped"] == 100.0 and s["draping_success_gt_failed"] == 50.0
     assert s["gt_draping_success"] == pytest.approx(100 / 3)
-    assert s["drape_labels"] == {"static_equilibrium": 1, "success": 2}
+    assert s["drape_labels"] == {"not_ready": 1, "success": 2}
     assert s["gt_drape_labels"] == {"static_equilibrium": 2, "success": 1}
-    # identical garments drape identically; the 3D Chamfer of the summary is over pairs that both drape
+    # the repaired prediction drapes as its ground truth; the summary's 3D Chamfer is over pairs that both drape
     assert g["x/a"]["chamfer_3d_mm"] == 0.0 and g["x/c"]["chamfer_3d_mm"] > 10
     assert s["chamfer_3d_pairs"] == 1 and s["chamfer_3d_mm"] == 0.0
     assert g["x/a"]["chamfer_mm"] == 0.0 and g["x/c"]["iou"] < 100  # the 2D metrics are still there
@@ -119,7 +123,7 @@ def test_second_eval_reads_the_ground_truths_from_the_cache(first, pairs, tmp_pa
     # the meshes mirror the ground-truth tree; a cached ground truth's is the drape itself: the
     # same garment draped afresh as the prediction gives the same file
     written = sorted(p.relative_to(meshes).as_posix() for p in meshes.rglob("*") if p.is_file())
-    assert written == [f"x/{n}.{side}.obj" for n in "abc" for side in ("gt", "pred")]
+    assert written == ["x/a.gt.obj", "x/a.pred.obj", "x/b.gt.obj", "x/c.gt.obj", "x/c.pred.obj"]
     assert (meshes / "x/a.gt.obj").read_bytes() == (meshes / "x/a.pred.obj").read_bytes()
     assert (meshes / "x/b.gt.obj").read_bytes() == (meshes / "x/c.gt.obj").read_bytes()
     assert b"static_equilibrium after 200 frames" in (meshes / "x/b.gt.obj").read_bytes()[:300]
@@ -162,17 +166,3 @@ def test_save_meshes_is_refused_without_sim_and_over_an_input_folder(pairs):
         assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
         assert not (pairs / "out").exists()
 
-
-def test_a_repaired_prediction_drapes_like_its_ground_truth(tmp_path):
-    """Identical skirts drape identically: draping success 100%, 3D Chamfer 0; a prediction
-    that needs repair counts as strict-unready but repaired-ready."""
-    gt, pred = tmp_path / "gt", tmp_path / "pred"
-    gt.mkdir(); pred.mkdir()
-    (gt / SLOW.name).write_text(SLOW.read_text())
-    doc = json.loads(SLOW.read_text())
-    doc["meta"]["panel_count"] = 9  # a reader error that repair rewrites away
-    (pred / SLOW.name).write_text(json.dumps(doc))
-    s = run_eval(pred, gt, "--sim", "--resolution", "3", "--frames", "600", "--cache", str(tmp_path / "cache"))["summary"]
-    assert s["strict_ready"] == 0.0 and s["repaired_ready"] == 100.0
-    assert s["draping_success"] == 100.0 and s["draping_success_gt_draped"] == 100.0
-    assert s["chamfer_3d_mm"] == pytest.approx(0.0, abs=1e-6)
