@@ -282,11 +282,11 @@ def _print(report: dict, rows: list[dict], args):
         sys.stdout.write(buf.getvalue())
         return
     if args.per_garment:
-        print(f"{'garment':24} {'panels':>9} " + " ".join(f"{c[:12]:>12}" for c in COLUMNS + sim_columns))
+        width = {"drape": 23, "drape_gt": 23}  # the longest label: cloth_self_intersection
+        print(f"{'garment':24} {'panels':>9} " + " ".join(f"{c[:12]:>{width.get(c, 12)}}" for c in COLUMNS + sim_columns))
         for d in rows:
-            print(f"{d['name'][:24]:24} {d['pred_panels']:>4}/{d['gt_panels']:<4} "
-                  + " ".join(f"{d[c]:12.3f}" for c in COLUMNS)
-                  + "".join(f" {_cell(d[c])[:12]:>12}" for c in sim_columns))
+            cells = [f"{d[c]:12.3f}" for c in COLUMNS] + [f"{_cell(d[c]):>{width.get(c, 12)}}" for c in sim_columns]
+            print(f"{d['name'][:24]:24} {d['pred_panels']:>4}/{d['gt_panels']:<4} " + " ".join(cells))
     e = report
     print(f"{e['garments']} garments evaluated ({e['predictions']} predictions with a ground truth)")
     print(f"  2D Chamfer        {e['chamfer_mm']:10.3f} mm")
