@@ -72,6 +72,12 @@ EOF
       --json "$OUT/batched.json" --save-failures /tmp/failures > "$OUT/batched.log" 2>&1 || echo "batched: exit $?" >> "$OUT/batched.log"
     tail -n 4 "$OUT/batched.log"
     tar czf "$OUT/failures.tar.gz" -C /tmp failures 2>/dev/null || true
+    if [ -n "${VARIANT:-}" ]; then  # the pass's failures again with SimConfig overrides, e.g. VARIANT=untangle_frames=5
+      timeout "${VARIANT_S:-120}" "$0" bench --device cuda --resolution 1 --mode batched --batch 82 \
+        --failures-of "$OUT/batched.json" --set $VARIANT --json "$OUT/variant.json" > "$OUT/variant.log" 2>&1 \
+        || echo "variant: exit $?" >> "$OUT/variant.log"
+      tail -n 4 "$OUT/variant.log"
+    fi
     timeout "${SEQUENTIAL_S:-120}" "$0" bench --device cuda --resolution 1 --mode sequential \
       --only $(ls device/garments | sed 's/.gsl.json$//' | awk 'NR % 3 == 1') \
       --json "$OUT/sequential.json" > "$OUT/sequential.log" 2>&1 || echo "sequential: exit $?" >> "$OUT/sequential.log"

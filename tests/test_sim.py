@@ -698,3 +698,80 @@ def test_panels_placed_on_each_other_skip_contact_while_sewing(mean_all, shared_
     solver._upload()
     solver.frame()  # sewn: the tier rests on the skirt
     assert skirt_candidates() > 0
+
+
+# ---------------------------------------------------------------- untangling
+
+def crossed_sheets(res=1.0) -> BoxMesh:
+    """A horizontal 30 × 30 cm sheet at y = 100 and a vertical 10 × 20 cm fin through it, its
+    bottom 3.7 cm below: a deliberately tangled garment (two panels, no seams), beside the box
+    body. Off the sheet's grid lines, so that no fin edge meets a sheet edge exactly."""
+    verts, faces, rest, uvs = [], [], [], []
+    for k, (w, h, place) in enumerate(((30.0, 30.0, lambda u, v: np.stack([u + 50.0, np.full_like(u, 100.0), v - 15.0], 1)),
+                                       (10.0, 20.0, lambda u, v: np.stack([u + 60.17, v + 96.3, np.full_like(u, 0.37)], 1)))):
+        v2, f, _ = rect_panel(w, h, res)
+        base = sum(len(v) for v in verts)
+        verts.append(place(v2[:, 0], v2[:, 1]))
+        faces.append(f + base)
+        rest.append(v2[f])
+        uvs.append(v2)
+    n = [len(v) for v in verts]
+    return BoxMesh(np.concatenate(verts), np.concatenate(faces), np.concatenate(rest), np.concatenate(uvs),
+                   np.repeat([0, 1], n), np.repeat([0, 1], [len(f) for f in faces]), np.full(sum(n), -1),
+                   np.zeros((0, 2), np.int64), ("sheet", "fin"), merged=False, resolution=res)
+
+
+def crossing_edges(x, edges, faces) -> np.ndarray:
+    """Edges crossing a triangle they do not touch (Möller–Trumbore, all pairs, in NumPy): an
+    independent count of what kernels.self_crossings finds."""
+    p, d = x[edges[:, 0]][:, None], (x[edges[:, 1]] - x[edges[:, 0]])[:, None]
+    a, b, c = (x[faces[:, k]][None] for k in range(3))
+    e1, e2 = b - a, c - a
+    h = np.cross(d, e2)
+    det = np.einsum("ijk,ijk->ij", e1, h)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / det
+        s = p - a
+        u = inv * np.einsum("ijk,ijk->ij", s, h)
+        q = np.cross(s, e1)
+        v = inv * np.einsum("ijk,ijk->ij", d, q)
+        t = inv * np.einsum("ijk,ijk->ij", e2, q)
+        hit = (np.abs(det) > 1e-12) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0) & (t < 1)
+    touching = (faces[None, :, :, None] == edges[:, None, None, :]).any(axis=(2, 3))
+    return np.flatnonzero((hit & ~touching).any(axis=1))
+
+
+def test_island_below_a_sheet_moves_back_up_through_it():
+    from gslc.sim.untangle import Islands
+
+    mesh = crossed_sheets(res=2.0)
+    cloth = build_cloth(mesh, ())
+    x, edges, faces = cloth.positions.copy(), cloth.edges, cloth.faces
+    fin = mesh.vertex_panel == 1
+    crossed = np.full(len(edges), -1)
+    for k in crossing_edges(x, edges, faces):  # the face each crossing edge crosses
+        for f in range(len(faces)):
+            if len(crossing_edges(x, edges[k:k + 1], faces[f:f + 1])):
+                crossed[k] = f
+                break
+    assert (crossed >= 0).sum() > 5
+    direction = Islands(len(x), edges).directions(x, crossed, faces)
+    moving = np.abs(direction).sum(axis=1) > 0
+    # the fin's part below the sheet, and nothing else, moves straight up
+    assert moving.any() and (moving == (fin & (x[:, 1] < 100.0))).all()
+    np.testing.assert_allclose(direction[moving], np.tile([0.0, 1.0, 0.0], (moving.sum(), 1)), atol=1e-6)
+
+
+@pytest.mark.parametrize("untangle", [False, True])
+def test_untangling_removes_crossings_that_contact_keeps(untangle):
+    cfg = SimConfig(untangle_frames=5 if untangle else 0)
+    r = drape(crossed_sheets(res=2.0), box_body(), cfg, device="cpu", name="crossed", max_frames=60)
+    assert np.isfinite(r.vertices).all()
+    x = r.vertices
+    cloth = build_cloth(crossed_sheets(res=2.0), ())
+    independent = len(crossing_edges(x, cloth.edges, cloth.faces))
+    assert r.self_intersections == independent
+    if untangle:
+        assert independent == 0
+    else:
+        assert independent > 10  # contact holds each layer on the side it started on

@@ -248,12 +248,17 @@ def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.array[wp.uint64], fa
 
 @wp.kernel
 def self_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], tri: wp.array[int], cand: wp.array2d[int],
-                 n_cand: wp.array[int], radius: float, dx: wp.array[wp.vec3]):
+                 n_cand: wp.array[int], radius: float, untangling: wp.array[int], dx: wp.array[wp.vec3]):
     """Narrow phase, every substep: a vertex closer than `radius` to the inside of one of its
     candidate triangles is pushed out along the triangle normal (half the overlap: the triangle's
     own vertices take the other half in their turn), to the side it was on at the substep's start.
-    Only projections inside a triangle count, never onto an edge or corner."""
+    Only projections inside a triangle count, never onto an edge or corner. Vertices on an island
+    being moved back through the cloth (`untangling`, gslc.sim.untangle) neither push nor are
+    pushed: contact would hold them on the wrong side they are leaving."""
     i = wp.tid()
+    dx[i] = wp.vec3(0.0)
+    if untangling[i] != 0:
+        return
     p = x[i]
     acc = wp.vec3(0.0)
     for k in range(n_cand[i]):
@@ -261,6 +266,8 @@ def self_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], tri: wp.array[
         a = tri[3 * f]
         b = tri[3 * f + 1]
         c = tri[3 * f + 2]
+        if untangling[a] != 0 or untangling[b] != 0 or untangling[c] != 0:
+            continue
         pa = x[a]
         pb = x[b]
         pc = x[c]
@@ -541,6 +548,17 @@ def zero_stats(stats: wp.array2d[float]):
 
 # ---------------------------------------------------------------- final measurements
 
+@wp.kernel
+def untangle_step(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], direction: wp.array[wp.vec3], step: float):
+    """Move island vertices `step` along their untangling direction, position and previous
+    position alike: a shift, no velocity (gslc.sim.untangle)."""
+    i = wp.tid()
+    d = direction[i]
+    if d[0] != 0.0 or d[1] != 0.0 or d[2] != 0.0:
+        x[i] = x[i] + d * step
+        x_prev[i] = x_prev[i] + d * step
+
+
 @wp.func
 def segment_hits_triangle(p: wp.vec3, q: wp.vec3, a: wp.vec3, b: wp.vec3, c: wp.vec3):
     """Möller–Trumbore: does the segment pq cross triangle abc?"""
@@ -583,17 +601,22 @@ def count_body_crossings(edges: wp.array[wp.vec2i], x: wp.array[wp.vec3], vgar: 
 
 
 @wp.kernel
-def count_self_crossings(edges: wp.array[wp.vec2i], x: wp.array[wp.vec3], vgar: wp.array[int],
-                         cloth: wp.array[wp.uint64], face_start: wp.array[int], tri: wp.array[int],
-                         partner_offsets: wp.array[int], partners: wp.array[int], counts: wp.array[int]):
-    """Cloth edges that cross a cloth triangle not adjacent to them (nor to a vertex sewn to
-    their ends): GarmentCode's cloth self-intersection count."""
+def self_crossings(edges: wp.array[wp.vec2i], x: wp.array[wp.vec3], vgar: wp.array[int], wanted: wp.array[int],
+                   cloth: wp.array[wp.uint64], face_start: wp.array[int], tri: wp.array[int],
+                   partner_offsets: wp.array[int], partners: wp.array[int], edge_face: wp.array[int]):
+    """For each edge of a `wanted` garment, a cloth triangle it crosses that is not adjacent to it
+    (nor to a vertex sewn to its ends), or -1: their count is GarmentCode's cloth
+    self-intersection count, and the edges themselves cut the cloth along the intersection
+    contours for untangling (gslc.sim.untangle)."""
     k = wp.tid()
+    edge_face[k] = -1
     i = edges[k][0]
     j = edges[k][1]
+    g = vgar[i]
+    if wanted[g] == 0:
+        return
     p = x[i]
     q = x[j]
-    g = vgar[i]
     query = wp.mesh_query_aabb(cloth[g], wp.min(p, q), wp.max(p, q))
     local = int(0)
     while wp.mesh_query_next(query, local):
@@ -604,8 +627,8 @@ def count_self_crossings(edges: wp.array[wp.vec2i], x: wp.array[wp.vec3], vgar: 
         if excluded(i, a, b, c, partner_offsets, partners) or excluded(j, a, b, c, partner_offsets, partners):
             continue
         if segment_hits_triangle(p, q, x[a], x[b], x[c]):
-            wp.atomic_add(counts, g, 1)
-            break
+            edge_face[k] = f
+            return
 
 
 @wp.kernel

@@ -77,6 +77,10 @@ class SimConfig:
     # (frame 1,990) and never did without. From frame 0 it cost two of 40 garments at 3 cm
     late_self_friction: float = 0.9
     late_frames: int = 600
+    # untangling (gslc.sim.untangle): every untangle_frames frames of a garment, the islands its
+    # self-crossing edges cut off move back through the cloth at untangle_speed; 0 frames: off
+    untangle_frames: int = 0
+    untangle_speed: float = 30.0  # cm/s
     self_filter_edges: float = 3.0  # same-panel cloth this many mean edge lengths apart in the pattern never collides
     friction: float = 0.5  # GarmentCode body_friction
     # body parts that panels other than sleeves and cuffs pass through while sewing (GarmentCode's

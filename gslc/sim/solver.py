@@ -20,6 +20,7 @@ from . import kernels as K
 from .body import Body
 from .cloth import Cloth
 from .result import EXPLOSION, NAN, STATIC_EQUILIBRIUM, TIMEOUT, SimConfig
+from .untangle import Islands
 
 
 def torn_edges(x: np.ndarray, edges: np.ndarray, rest: np.ndarray, cfg: SimConfig) -> int:
@@ -52,7 +53,8 @@ class GarmentState:
 # per-vertex arrays that carry a garment's motion from one frame to the next: what a garment moved
 # to a new batch takes with it (x_prev, x_frame and the candidate lists are rebuilt from x, the
 # Lagrange multipliers and stitch vias every substep or frame)
-PERSISTENT = ("x", "v", "near", "plane_p", "plane_n", "crevice", "last_x", "last_move", "plane_hold", "target_y")
+PERSISTENT = ("x", "v", "near", "plane_p", "plane_n", "crevice", "last_x", "last_move", "plane_hold", "target_y",
+              "untangle_dir", "untangling")
 SWITCHES = ("h_gravity", "h_closing", "h_attach", "h_friction", "h_self_keep")
 
 
@@ -145,7 +147,13 @@ class BatchSolver:
         sewn = np.zeros(len(x), np.int32)
         sewn[seam.reshape(-1)] = 1
         self.sewn = _wp(sewn, int, d)
+        self.edges_np = edges
         self.edges = _wp(edges.astype(np.int32), wp.vec2i, d)
+        self.edge_starts = np.concatenate([[0], np.cumsum([len(c.edges) for c in cloths])])
+        self.edge_face = wp.zeros(len(edges), dtype=int, device=d)  # kernels.self_crossings
+        self.untangle_dir = wp.zeros(len(x), dtype=wp.vec3, device=d)  # gslc.sim.untangle
+        self.untangling = wp.zeros(len(x), dtype=int, device=d)
+        self.islands: dict[int, Islands] = {}  # per garment, set up at its first untangling
         self.tri = _wp(faces.reshape(-1).astype(np.int32), int, d)
         self.partner_offsets = _wp(partner_offsets.astype(np.int32), int, d)
         self.partners = _wp(partners.astype(np.int32), int, d)
@@ -159,6 +167,7 @@ class BatchSolver:
         self.cloth_meshes = [wp.Mesh(points=self.x, indices=_wp(faces[a:b].reshape(-1).astype(np.int32), int, d))
                              for a, b in zip(face_starts[:-1], face_starts[1:])]
         self.cloth_ids = wp.array([m.id for m in self.cloth_meshes], dtype=wp.uint64, device=d)
+        self.face_starts = face_starts
         self.face_start = _wp(face_starts[:-1].astype(np.int32), int, d)
         body_points = _wp(body.vertices, wp.vec3, d)
         self.body = wp.Mesh(points=body_points, indices=_wp(body.faces.reshape(-1).astype(np.int32), int, d),
@@ -265,8 +274,11 @@ class BatchSolver:
                                            self.attach_on], device=d)
             if cfg.self_collision:
                 wp.launch(K.self_contact, n, [self.x, self.x_prev, self.tri, self.cand, self.n_cand,
-                                              cfg.self_thickness, self.dx], device=d)
+                                              cfg.self_thickness, self.untangling, self.dx], device=d)
                 wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, self.vgar, self.self_keep], device=d)
+            if cfg.untangle_frames > 0:
+                wp.launch(K.untangle_step, n, [self.x, self.x_prev, self.untangle_dir, cfg.untangle_speed * dt],
+                          device=d)
             self._launch_body_contact(sweep=0)
             wp.launch(K.update_velocity, n, [self.x, self.x_prev, self.v, self.vgar, self.active, self.closing,
                                              damping, math.exp(-cfg.closing_damping * dt), cfg.drag, cfg.max_speed, dt],
@@ -334,6 +346,11 @@ class BatchSolver:
                     s.time_s = now - s.started
             if changed:
                 self._upload()
+            if cfg.untangle_frames > 0 and cfg.self_collision:
+                due = [g for g, s in enumerate(self.states)
+                       if self.h_active[g] and s.frames % cfg.untangle_frames == 0]
+                if due:
+                    self.untangle(due)
             if progress is not None:
                 progress(frame, int(self.h_active.sum()))
         wp.synchronize_device(self.device)
@@ -406,24 +423,57 @@ class BatchSolver:
         c = self.cloths[g]
         return torn_edges(self.x.numpy()[a:b], c.edges, c.edge_rest, self.cfg) <= self.cfg.explosion_edges * len(c.edges)
 
+    def crossings(self, garments) -> np.ndarray:
+        """kernels.self_crossings over these garments' edges (BVHs refitted first): for each edge
+        of the batch, the triangle it crosses or -1 (-1 for the other garments' edges too)."""
+        self.refit(garments)
+        wanted = np.zeros(len(self.cloths), np.int32)
+        wanted[list(garments)] = 1
+        wp.launch(K.self_crossings, self.edges.shape[0],
+                  [self.edges, self.x, self.vgar, _wp(wanted, int, self.device), self.cloth_ids, self.face_start,
+                   self.tri, self.partner_offsets, self.partners, self.edge_face], device=self.device)
+        return self.edge_face.numpy()
+
+    def untangle(self, garments):
+        """Give the islands these garments' self-crossings cut off their direction back
+        (gslc.sim.untangle); the other vertices of these garments stop untangling."""
+        edge_face = self.crossings(garments)
+        x = self.x.numpy()
+        direction = self.untangle_dir.numpy()
+        changed = False
+        for g in garments:
+            a, b = self.starts[g], self.starts[g + 1]
+            crossed = edge_face[self.edge_starts[g]:self.edge_starts[g + 1]]
+            if (crossed < 0).all() and not direction[a:b].any():
+                continue
+            c = self.cloths[g]
+            local = np.where(crossed >= 0, crossed - self.face_starts[g], -1)
+            if g not in self.islands:
+                self.islands[g] = Islands(c.n_vertices, c.edges)
+            direction[a:b] = self.islands[g].directions(x[a:b], local, c.faces)
+            changed = True
+        if changed:
+            self.untangle_dir.assign(direction)
+            self.untangling.assign(direction.any(axis=1).astype(np.int32))
+
     # ------------------------------------------------------------ measurements
     def measure(self, garments: list[int] | None = None) -> list[dict]:
         """Final measurements of these garments (default: all)."""
         d = self.device
         n = len(self.cloths)
-        self.refit(range(n) if garments is None else garments)  # finished garments are not refitted by frames
+        measured = range(n) if garments is None else garments
+        # (finished garments are not refitted by frames: crossings() refits them)
+        crossed = self.crossings(measured) >= 0
         body_hits = wp.zeros(n, dtype=int, device=d)
-        self_hits = wp.zeros(n, dtype=int, device=d)
         sd = wp.zeros(len(self.vgar_np), dtype=float, device=d)
         ne = self.edges.shape[0]
         wp.launch(K.count_body_crossings, ne, [self.edges, self.x, self.vgar, self.body.id, body_hits], device=d)
-        wp.launch(K.count_self_crossings, ne, [self.edges, self.x, self.vgar, self.cloth_ids, self.face_start, self.tri,
-                                               self.partner_offsets, self.partners, self_hits], device=d)
         radius = 50.0  # deeper than any limb is thick: a vertex deep inside still counts
         wp.launch(K.body_distance, len(self.vgar_np), [self.x, self.body.id, radius, sd], device=d)
         x = self.x.numpy().astype(np.float64)
         sd = sd.numpy()
-        bh, sh = body_hits.numpy(), self_hits.numpy()
+        bh = body_hits.numpy()
+        sh = np.bincount(self.vgar_np[self.edges_np[crossed, 0]], minlength=n)
         out = []
         for g in range(n) if garments is None else garments:
             c = self.cloths[g]
