@@ -6,9 +6,11 @@ attached later by `gslc.parse` (only when there is something to report).
 """
 from __future__ import annotations
 
+import json
 import math
 import re
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -51,15 +53,28 @@ def _p(x: float) -> str:
     return _num(x, PARAM_DECIMALS)
 
 
-def _pts(a: np.ndarray) -> str:
-    flat = (np.round(a, COORD_DECIMALS) + 0.0).ravel().tolist()
-    return "[" + ", ".join(["[%.2f, %.2f]"] * (len(flat) // 2)) % tuple(flat) + "]"
+@lru_cache(maxsize=None)
+def _points_format(n: int) -> str:
+    return "[" + ", ".join(["[%.2f, %.2f]"] * n) + "]"
+
+
+def _pts_texts(points: np.ndarray, counts: list[int]) -> list[str]:
+    """The text of consecutive runs of `counts[i]` points of an (N, 2) array, rounded to the
+    text's decimals: one np.round and one tolist for all of them (they cost more per call than
+    per number)."""
+    flat = (np.round(points, COORD_DECIMALS) + 0.0).ravel().tolist()  # + 0.0 turns -0.0 into 0.0
+    out, at = [], 0
+    for n in counts:
+        out.append(_points_format(n) % tuple(flat[at:at + 2 * n]))
+        at += 2 * n
+    return out
+
+
+_STRING_ENCODER = json.JSONEncoder(ensure_ascii=False)  # what json.dumps(s, ensure_ascii=False) builds per call
 
 
 def _str(s: str) -> str:
-    import json
-
-    return json.dumps(s, ensure_ascii=False)
+    return _STRING_ENCODER.encode(s)
 
 
 def edge_params(edge) -> list[str]:
@@ -72,15 +87,61 @@ def edge_params(edge) -> list[str]:
     return []
 
 
-def _edge_text(edge, p0, p1, meta: Meta) -> str:
-    parts = [f'"type": "{edge.kind}"']
-    if not isinstance(edge, Line):
-        parts.append(f'"params": [{", ".join(edge_params(edge))}]')
-        pts = geometry.samples(edge, p0, p1, meta.samples) * meta.scale
-        parts.append(f'"samples": {_pts(pts)}')
-    if edge.label is not None:
-        parts.append(f'"label": {_str(edge.label)}')
-    return "{" + ", ".join(parts) + "}"
+def _curve_samples(panels, meta: Meta) -> list[np.ndarray]:
+    """σ · geometry.samples(edge) of every curved edge (panels, then edges, in order), bit for bit.
+
+    The Bézier edges of the whole garment are evaluated at once with geometry.evaluate's own
+    arithmetic, term by term in its order (the same IEEE operations on the same operands, so the
+    same bits; the Bernstein weights are computed once on its (N, 1) shapes); arcs, whose cos/sin
+    are left to geometry, one by one. Per-edge NumPy calls cost more than the arithmetic."""
+    t = geometry.sample_parameters(meta.samples)[:, None]
+    s = 1 - t
+    quad = (s * s, 2 * s * t, t * t)
+    cubic = (s ** 3, 3 * s * s * t, 3 * s * t * t, t ** 3)
+    out: list = []
+    ends: dict[type, tuple[list, list, list]] = {Quadratic: ([], [], []), Cubic: ([], [], [])}
+    slots: dict[type, list[int]] = {Quadratic: [], Cubic: []}
+    for p in panels:
+        v = p.vertices
+        n = len(v)
+        for i, e in enumerate(p.edges):
+            if isinstance(e, Line):
+                continue
+            kind = Quadratic if isinstance(e, Quadratic) else Cubic if isinstance(e, Cubic) else None
+            if kind is None:  # an arc (or what geometry makes of any other edge)
+                out.append(geometry.samples(e, v[i], v[(i + 1) % n], meta.samples) * meta.scale)
+                continue
+            p0s, p1s, controls = ends[kind]
+            p0s.append(v[i])
+            p1s.append(v[(i + 1) % n])
+            controls.append(e.control if kind is Quadratic else e.control1 + e.control2)
+            slots[kind].append(len(out))
+            out.append(None)
+    for kind, weights in ((Quadratic, quad), (Cubic, cubic)):
+        p0s, p1s, controls = ends[kind]
+        if not p0s:
+            continue
+        p0, p1 = np.array(p0s), np.array(p1s)
+        rel = np.array(controls, float)
+        d = p1 - p0
+        perp = np.stack([-d[:, 1], d[:, 0]], axis=1)  # geometry.perp
+        # geometry.to_absolute of each control: p0 + u·d + v·perp(d)
+        cps = [p0] + [p0 + rel[:, [j]] * d + rel[:, [j + 1]] * perp for j in range(0, rel.shape[1], 2)] + [p1]
+        pts = weights[0] * cps[0][:, None, :]
+        for w, cp in zip(weights[1:], cps[1:]):
+            pts = pts + w * cp[:, None, :]
+        pts = pts * meta.scale
+        for k, slot in enumerate(slots[kind]):
+            out[slot] = pts[k]
+    return out
+
+
+def _edge_text(edge, samples: str | None) -> str:
+    if samples is None:
+        text = f'{{"type": "{edge.kind}"'
+    else:
+        text = f'{{"type": "{edge.kind}", "params": [{", ".join(edge_params(edge))}], "samples": {samples}'
+    return text + (f', "label": {_str(edge.label)}}}' if edge.label is not None else "}")
 
 
 def print_gsl(garment: Garment, compact: bool = False) -> str:
@@ -89,6 +150,10 @@ def print_gsl(garment: Garment, compact: bool = False) -> str:
     m = g.meta
     ids = {p.name: i + 1 for i, p in enumerate(g.panels)}
     k = m.scale / m.w_ref
+    curves = _curve_samples(g.panels, m)
+    points = [p.vertices * m.scale for p in g.panels] + curves
+    texts = _pts_texts(np.concatenate(points) if points else np.empty((0, 2)), [len(a) for a in points])
+    vertex_texts, sample_texts = texts[:len(g.panels)], iter(texts[len(g.panels):])
     panels = []
     for pid, p in enumerate(g.panels, 1):
         t, r = p.placement.translation, p.placement.rotation
@@ -96,14 +161,13 @@ def print_gsl(garment: Garment, compact: bool = False) -> str:
         if p.label is not None:
             head.append(f'"label": {_str(p.label)}')
         head.append(f'"side": "{p.side}"')
-        n = len(p.vertices)
-        edges = ",\n        ".join(
-            _edge_text(e, p.vertices[i], p.vertices[(i + 1) % n], m) for i, e in enumerate(p.edges))
+        edges = ",\n        ".join([_edge_text(e, None if isinstance(e, Line) else next(sample_texts))
+                                    for e in p.edges])
         panels.append(
             "    {" + ", ".join(head) + ",\n"
             f'      "translation": [{_c(t[0] * k)}, {_c(t[1] * k)}, {_c(t[2])}], '
             f'"rotation": [{_c(r[0])}, {_c(r[1])}, {_c(r[2])}],\n'
-            f'      "vertices": {_pts(p.vertices * m.scale)},\n'
+            f'      "vertices": {vertex_texts[pid - 1]},\n'
             f'      "edges": [\n        {edges}\n      ]}}')
     stitches = []
     for sid, s in enumerate(g.stitches, 1):
@@ -121,6 +185,10 @@ def print_gsl(garment: Garment, compact: bool = False) -> str:
 
 def compact_text(text: str) -> str:
     """Drop every whitespace character outside strings."""
+    if "\\" not in text:  # no escapes: every `"` opens or closes a string (C-speed splits, ~7x faster)
+        parts = text.split('"')
+        parts[::2] = ["".join(p.split()) for p in parts[::2]]  # (str.split() splits at what isspace() is)
+        return '"'.join(parts) + "\n"
     out, in_str, esc = [], False, False
     for ch in text:
         if in_str:
