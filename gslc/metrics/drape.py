@@ -165,6 +165,7 @@ def drape_pairs(pairs: Sequence[tuple[str, Garment | None, Garment]], body, conf
     draped BoxMeshes (None where there is none); the draped vertices are released after it.
     A drape that cannot be stored calls `on_cache_error` (else raises OSError)."""
     from ..document import print_gsl
+    from ..parse import parse
     from ..sim import drape_many
 
     body_hash = body_digest(body)
@@ -175,7 +176,8 @@ def drape_pairs(pairs: Sequence[tuple[str, Garment | None, Garment]], body, conf
     for i, (name, pred, gt) in enumerate(pairs):
         if pred is not None:
             meshes.append(_lowered(pred, resolution)); names.append(f"{name} (prediction)"); jobs.append([(i, "pred")])
-        key = drape_key(print_gsl(gt), body_hash, resolution, config, max_frames)
+        text = print_gsl(gt)
+        key = drape_key(text, body_hash, resolution, config, max_frames)
         hit = cache.load(key) if cache is not None and key not in gt_job else None
         if hit is not None:
             found[i] = hit
@@ -184,7 +186,10 @@ def drape_pairs(pairs: Sequence[tuple[str, Garment | None, Garment]], body, conf
         else:
             gt_job[key] = len(meshes)
             job_key[len(meshes)] = key
-            meshes.append(_lowered(gt, resolution)); names.append(f"{name} (ground truth)"); jobs.append([(i, "gt")])
+            # the garment of the key's text is draped, so that the cached drape is a function of the key
+            # (a garment with more digits than the canonical text prints would share a key yet drape apart)
+            keyed = parse(text).garment or gt
+            meshes.append(_lowered(keyed, resolution)); names.append(f"{name} (ground truth)"); jobs.append([(i, "gt")])
     done: list[dict] = [{} for _ in pairs]  # pair → {side: (DrapeResult, draped BoxMesh or None)}
     waiting = [(pred is not None) + (i not in found) for i, (_, pred, _) in enumerate(pairs)]
     out: list[PairDrape | None] = [None] * len(pairs)
