@@ -7,7 +7,10 @@
 2. Token efficiency: tokens per garment (median, p90, max over the shared garments) of GSL
    canonical, GSL compact and the GarmentCode specification JSON as GarmentCode writes it.
 3. Post-generation cost: gslc.predict.finish + garment_outputs (lint, repair, GarmentCode
-   spec, pattern PNG) on the median garment, and on it cut at two thirds (completion first).
+   spec, pattern PNG) + writing the files, on the median garment and on it cut at two thirds
+   (completion first), each in a fresh interpreter (bench/predict_post.py): the first garment of
+   a run without and with the Predictor's warm-up (the outputs' imports, started before the
+   model loads), and the later garments of a batch (best of the passes after the first).
 
 The tokenizer: `--tokenizer tokenizer.json`, or `--qwen-tiktoken qwen.tiktoken` (Qwen's BPE
 ranks, shipped in the PyPI wheel `dashscope` as dashscope/resources/qwen.tiktoken; converted
@@ -15,6 +18,7 @@ here with transformers' TikTokenConverter), else a byte-level BPE trained on a q
 garments (a stand-in: its counts are not a real model's).
 
     .venv/bin/python bench/predict.py --qwen-tiktoken /path/to/qwen.tiktoken
+    .venv/bin/python bench/predict.py --post-only      # section 3 alone (no tokenizer needed)
 """
 from __future__ import annotations
 
@@ -23,14 +27,16 @@ import base64
 import json
 import os
 import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 from _data import machine, spec_paths
 
 from gslc.codec.garmentcode import encode
 from gslc.document import compact_text, print_gsl
 from gslc.grammar.export import export
-from gslc.predict import finish, garment_outputs
 from gslc.stream import StreamValidator
 
 QWEN_PATTERN = (r"(?i:'s|'t|'re|'ve|'m|'ll|'d)|[^\r\n\p{L}\p{N}]?\p{L}+|\p{N}| ?[^\s\p{L}\p{N}]+[\r\n]*|"
@@ -110,15 +116,52 @@ def quantiles(xs: list[int]) -> tuple[int, int, int]:
     return int(statistics.median(xs)), xs[int(0.9 * (len(xs) - 1))], xs[-1]
 
 
+POST_PASSES = 4  # in one process: the first garment, then three later ones
+
+
+def post_runs(text: str, cut: bool, warm_up: bool) -> dict:
+    """bench/predict_post.py in a fresh interpreter: the warm-up's and each pass's [wall, CPU] s."""
+    script = Path(__file__).with_name("predict_post.py")
+    flags = ["--passes", str(POST_PASSES)] + ["--cut"] * cut + ["--warm-up"] * warm_up
+    out = subprocess.run([sys.executable, str(script), *flags], input=text, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout)
+
+
+def post_table(text: str) -> None:
+    print("\n## After generation: finish + outputs (lint, repair, spec, pattern PNG) + write, median garment\n")
+    print("Each run a fresh interpreter; wall / CPU s. The warm-up runs while the model loads.\n")
+    print("| input | garment | warm-up | finish | outputs | write | total wall | total CPU |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|")
+    for label, raw, cut in (("whole document", text, False), ("cut at 2/3, completed first", text[:len(text) * 2 // 3], True)):
+        for warm in (False, True):
+            run = post_runs(raw, cut, warm)
+            rows = [("first of a run, warm-up" if warm else "first of a run, no warm-up", run["passes"][0])]
+            if not warm:  # later garments: the best pass after the first, by CPU
+                rows.append(("later in a batch", min(run["passes"][1:], key=lambda p: sum(v[1] for v in p.values()))))
+            for which, p in rows:
+                w = run["warm_up"] if warm and which.startswith("first") else None
+                cells = [f"{p[k][0]:.3f} / {p[k][1]:.3f}" for k in ("finish", "outputs", "write")]
+                total = [sum(p[k][i] for k in p) for i in (0, 1)]
+                print(f"| {label} | {which} | {f'{w[0]:.3f} / {w[1]:.3f}' if w else ''} | {' | '.join(cells)} | "
+                      f"{total[0]:.3f} | {total[1]:.3f} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tokenizer", help="a Hugging Face tokenizer.json")
     ap.add_argument("--qwen-tiktoken", help="Qwen's qwen.tiktoken BPE ranks (from the dashscope wheel)")
+    ap.add_argument("--post-only", action="store_true",
+                    help="only section 3, on the median garment by characters (no tokenizer)")
     args = ap.parse_args()
     paths = spec_paths()
     garments = [(p, encode(json.loads(p.read_text()))[0]) for p in paths]
     garments = [(p, g) for p, g in garments if g is not None]
     texts = [print_gsl(g) for _, g in garments]
+    if args.post_only:
+        print(f"# bench/predict.py --post-only — {machine()}; load average {os.getloadavg()[0]:.1f}")
+        post_table(sorted(texts, key=len)[len(texts) // 2])
+        print(f"\nload average at the end {os.getloadavg()[0]:.1f}")
+        return
     if args.qwen_tiktoken:
         tokenizer, what = qwen_tokenizer(args.qwen_tiktoken)
     elif args.tokenizer:
@@ -156,17 +199,8 @@ def main() -> None:
         val_us = min(validator_cost(tokenizer, text, ids, ws) for _ in range(2))
         print(f"| {ws} | {llg_us:.1f} | {xgr_us:.1f} | {val_us:.1f} |")
 
-    print("\n## After generation: finish + outputs (lint, repair, spec, pattern PNG), median garment\n")
-    print("| input | wall s | CPU s |")
-    print("|---|---:|---:|")
-    for label, raw, cut in (("whole document", text, False), ("cut at 2/3 (completed first)", text[:len(text) * 2 // 3], True)):
-        best = None
-        for _ in range(3):
-            w0, c0 = time.perf_counter(), time.process_time()
-            garment_outputs(finish(raw, budget_hit=cut), name)
-            took = (time.perf_counter() - w0, time.process_time() - c0)
-            best = took if best is None or took[1] < best[1] else best
-        print(f"| {label} | {best[0]:.3f} | {best[1]:.3f} |")
+    post_table(text)
+    print(f"\nload average at the end {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

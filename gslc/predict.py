@@ -15,7 +15,7 @@ writes a GSL document. `Predictor` loads a `save_pretrained` folder with `AutoPr
   rate) and whether repair made it valid (repaired rate).
 
 Afterwards: a document the token budget cut off is closed by `gslc.repair.complete_prefix`
-(GSL955, GSL612), then linted, repaired (`repair_text`), decoded to a GarmentCode
+(GSL955, GSL612), then linted, repaired (`repair_parsed`), decoded to a GarmentCode
 specification and drawn (`gslc.render.pattern`); with a `Simulation`, the garment is lowered and
 draped (`gslc.sim`, `drape_prediction`). Nothing here downloads: the model folder is local.
 Import cost: torch and transformers are imported when a Predictor is made.
@@ -25,6 +25,8 @@ from __future__ import annotations
 import codecs
 import importlib
 import json
+import os
+import threading
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -34,10 +36,14 @@ from .diagnostics import Diagnostic, DiagnosticError, Severity, make
 from .grammar.export import WHITESPACE, export
 from .ir import Garment
 from .lint import lint_text
-from .repair import complete_prefix, repair_text
+from .repair import complete_prefix, repair_parsed
 from .stream import StreamValidator
 
 PROMPT = "Generate the garment specification JSON according to the input images."
+# what the outputs need that nothing before them imports: matplotlib with its font list is 0.8 s
+# of CPU, which the first garment of a process would pay after generation (warm_up)
+OUTPUT_MODULES = ("gslc.codec.garmentcode", "gslc.render.pattern", "matplotlib.figure",
+                  "matplotlib.backends.backend_agg", "matplotlib.textpath")
 ENGINES = ("llguidance", "xgrammar")
 DEFAULT_MAX_NEW_TOKENS = 16384  # the shared garments: p90 9,800 tokens canonical with Qwen's BPE
 MODEL_EXTRA = "pip install 'gslc[model]'"
@@ -223,7 +229,7 @@ def finish(raw: str, *, budget_hit: bool = False, filename: str | None = None) -
             notes.append(note)
         text = closed
     result = lint_text(text, filename) if text is not None and text is not raw else first
-    rep = repair_text(text, filename) if text is not None else None
+    rep = repair_parsed(result.parsed) if text is not None else None  # the parse lint made, not a second one
     garment = rep.garment if rep is not None and rep.ok else result.garment
     diags = [replace(d, file=filename) for d in notes] + result.diagnostics
     return Prediction(raw, text, garment, diags, rep.changes if rep else [], rep.text if rep else None,
@@ -330,6 +336,7 @@ class Predictor:
         folder = Path(model_dir)
         if not (folder / "config.json").is_file():
             raise _model_error("GSL952", folder, "no config.json: not a save_pretrained() model folder")
+        warm_up()  # the outputs' imports, while the processor and the weights load
         try:
             processor = transformers.AutoProcessor.from_pretrained(folder)
         except (OSError, ValueError, KeyError, TypeError) as e:
@@ -416,11 +423,44 @@ def predict(front, back=None, *, model, **options) -> Prediction:
     return predictor.predict(front, back, **gen)
 
 
+_warming: threading.Thread | None = None
+
+
+def warm_up() -> threading.Thread:
+    """Import OUTPUT_MODULES in a background thread (once per process), so that their cost overlaps
+    the model's loading instead of following the first generation; `garment_outputs` waits for
+    it, and so does a fork (a child must not inherit a half-held import lock)."""
+    global _warming
+    if _warming is None:
+        import PIL.Image  # noqa: F401  (here first: the processor imports it too, in the loading thread)
+
+        _warming = threading.Thread(target=_import_output_modules, name="gslc-predict-warm-up")
+        _warming.start()
+    return _warming
+
+
+def _import_output_modules() -> None:
+    for name in OUTPUT_MODULES:
+        try:
+            importlib.import_module(name)
+        except Exception:  # noqa: BLE001  garment_outputs imports it again, where a failure is reported
+            return
+
+
+def _wait_for_warm_up() -> None:
+    if _warming is not None and _warming is not threading.current_thread():
+        _warming.join()
+
+
+os.register_at_fork(before=_wait_for_warm_up)
+
+
 def garment_outputs(pred: Prediction, name: str, dpi: float = 100) -> dict[str, bytes]:
     """The files of one prediction, by suffix: the GSL document, its repair (when repair changed
     it into a valid garment), the GarmentCode specification, the JSON report (lint, repair,
     rates, timings) and the 2D pattern picture; when it was draped, the drape's report as
     `gslc sim` writes it (.sim.json) and the draped mesh (.obj, when the solver ran)."""
+    _wait_for_warm_up()
     out = {".gsl.json": (pred.text or pred.raw).encode("utf-8"),
            ".report.json": (json.dumps(pred.report(), indent=2) + "\n").encode("utf-8")}
     r = pred.drape
@@ -450,4 +490,4 @@ def garment_outputs(pred: Prediction, name: str, dpi: float = 100) -> dict[str, 
 
 
 __all__ = ["PROMPT", "Prediction", "Predictor", "Simulation", "default_device", "drape_error", "drape_prediction", "finish",
-           "garment_outputs", "load_image", "messages", "predict", "simulation"]
+           "garment_outputs", "load_image", "messages", "predict", "simulation", "warm_up"]
