@@ -53,13 +53,14 @@ def quantize_panel(p: Panel, meta: Meta) -> Panel:
     v = p.vertices
     qv = q_coord(v, meta.scale)
     n = len(v)
-    edges = tuple(quantize_edge(e, v[i], v[(i + 1) % n], qv[i], qv[(i + 1) % n]) for i, e in enumerate(p.edges))
+    edges = tuple(e if isinstance(e, Line) else quantize_edge(e, v[i], v[(i + 1) % n], qv[i], qv[(i + 1) % n])
+                  for i, e in enumerate(p.edges))
     t, r = p.placement.translation, p.placement.rotation
     k = meta.scale / meta.w_ref
     kinv = meta.w_ref / meta.scale
-    tq = (float(np.round(t[0] * k, COORD_DECIMALS)) * kinv, float(np.round(t[1] * k, COORD_DECIMALS)) * kinv,
-          float(np.round(t[2], COORD_DECIMALS)))
-    rq = tuple(float(x) for x in np.round(r, COORD_DECIMALS))
+    # one np.round for the six numbers (elementwise, so the values of six scalar calls)
+    tx, ty, tz, *rq = np.round([t[0] * k, t[1] * k, t[2], *r], COORD_DECIMALS).tolist()
+    tq, rq = (tx * kinv, ty * kinv, tz), tuple(rq)
     return Panel(p.name, qv, edges, Placement(tq, rq), p.label)
 
 

@@ -59,6 +59,13 @@ def _number(v, what: str, path) -> float:
 
 
 def _numbers(v, n: int, what: str, path) -> list[float]:
+    if type(v) is list and len(v) == n and all(type(x) is float or type(x) is int for x in v):
+        try:  # the usual case at once: no message or path built per number (the loop below says what is wrong)
+            xs = [float(x) for x in v]
+        except OverflowError:
+            xs = None
+        if xs is not None and all(map(math.isfinite, xs)):
+            return xs
     if not isinstance(v, list) or len(v) != n:
         found = f"{len(v)} elements" if isinstance(v, list) else _shown(v)
         raise _Unusable("GSL705", f"{what} must be an array of {n} numbers, found {found}", path)
@@ -97,9 +104,8 @@ def _parameters(edge) -> tuple[float, ...]:
     return (edge.sagitta,) if isinstance(edge, Arc) else ()
 
 
-def _rel_control(pt, p0, p1, absolute: bool):
-    pt = np.asarray(pt, float)
-    return geometry.to_relative(pt, p0, p1) if absolute else (float(pt[0]), float(pt[1]))
+def _rel_control(pt: list[float], p0, p1, absolute: bool):
+    return geometry.to_relative(np.asarray(pt, float), p0, p1) if absolute else (pt[0], pt[1])
 
 
 _CONTROL_POINTS = {"quadratic": 1, "cubic": 2}
@@ -212,6 +218,14 @@ def _out_of_range(where: str, verts, placement: Placement, edges, meta: Meta, pa
     k = meta.scale / meta.w_ref
     (tx, ty, tz), r = placement.translation, placement.rotation
     params = [x for e in edges for x in _parameters(e)]
+    # the usual case first, in plain floats (a dozen NumPy calls cost more than the panel): `reach`
+    # computed as below; within range, no sample is checked and the vertices are within it too
+    xs, ys = verts.T.tolist()
+    lo_x, lo_y, hi_x, hi_y = min(xs), min(ys), max(xs), max(ys)
+    reach = (max(-min(lo_x, lo_y), max(hi_x, hi_y))
+             + ((hi_x - lo_x) + (hi_y - lo_y)) * (1 + 2 * max(map(abs, params), default=0))) * meta.scale
+    if reach <= MAX_ABS_COORD and all(abs(x) <= MAX_ABS_COORD for x in (tx * k, ty * k, tz, *r, *params)):
+        return None
     n = len(verts)
     # a curve stays within (1 + 2·max |param|) chords of its start (Bézier hull, arc's circle):
     # only a garment that may reach past the text's range is sampled, as the text will hold it
@@ -267,9 +281,12 @@ def _panel(name: str, pv, unit: float, absolute: bool, meta: Meta, diags) -> tup
         what = f"{where} edge {src}"
         label = _optional(ev, "label", what, epath)
         label = None if label is None else _text(label, f"{what} label", epath + ("label",))
-        a, b = ends[src]
-        e = _edge_from_curvature(_optional(ev, "curvature", what, epath), raw[a], raw[b], label, absolute, unit,
-                                 what, epath + ("curvature",), diags)
+        cur = _optional(ev, "curvature", what, epath)
+        if cur is None:
+            e = Line(label)
+        else:
+            a, b = ends[src]
+            e = _edge_from_curvature(cur, raw[a], raw[b], label, absolute, unit, what, epath + ("curvature",), diags)
         edges.append(geometry.reversed_edge(e) if rev else e)
         emap[src] = new_i
     t_v = _optional(pv, "translation", where, path, [0, 0, 0])
@@ -322,6 +339,12 @@ def spec_to_garment(spec: Any, meta: Meta | None = None) -> tuple[Garment | None
     """Exact IR (cm) from a GarmentCode specification, with diagnostics for whatever was changed
     or dropped. Any error (a malformed, non-finite or out-of-range part: GSL008, GSL701,
     GSL705-GSL708) fails the whole garment: None comes back, with every error found."""
+    g, diags = _garment(spec, meta)
+    return (g.canonical() if g is not None else None), diags
+
+
+def _garment(spec: Any, meta: Meta | None) -> tuple[Garment | None, list[Diagnostic]]:
+    """spec_to_garment's garment before `canonical()` (panels in name order, stitches as listed)."""
     meta = meta or Meta()
     pattern = spec.get("pattern") if isinstance(spec, dict) else None
     panels_v = pattern.get("panels") if isinstance(pattern, dict) else None
@@ -372,12 +395,12 @@ def spec_to_garment(spec: Any, meta: Meta | None = None) -> tuple[Garment | None
         stitches.append(Stitch(refs[0], refs[1], rw))
     if has_errors(diags):
         return None, diags
-    return Garment(tuple(panels), tuple(stitches), meta).canonical(), diags
+    return Garment(tuple(panels), tuple(stitches), meta), diags
 
 
 def encode(spec: Any, meta: Meta | None = None) -> tuple[Garment | None, list[Diagnostic]]:
     """Canonical, quantized IR of a GarmentCode spec (what `print_gsl` writes exactly)."""
-    g, diags = spec_to_garment(spec, meta)
+    g, diags = _garment(spec, meta)  # (quantize canonicalizes: once is enough)
     return (quantize(g) if g is not None else None), diags
 
 
