@@ -183,6 +183,19 @@ def test_finish_on_real_documents_writes_every_output():
     assert garment_outputs(miscounted, "shirt")[".repaired.gsl.json"].decode() == shirt
 
 
+def test_a_predictor_warms_the_outputs_imports_up_while_it_loads(predictors, model_dir):
+    """The outputs' modules (matplotlib: most of the first garment's post-generation time) are
+    imported by one background thread a Predictor starts, once per process."""
+    import gslc.predict
+    from gslc.predict import OUTPUT_MODULES, warm_up
+
+    predictor(predictors, model_dir, engine="xgrammar")
+    thread = gslc.predict._warming  # started by the Predictor, not by this test
+    assert thread is not None and warm_up() is thread and thread.name == "gslc-predict-warm-up"
+    thread.join(timeout=60)
+    assert not thread.is_alive() and all(m in sys.modules for m in OUTPUT_MODULES)
+
+
 def test_the_prompt_is_the_papers_after_the_images(model_dir):
     processor = transformers.AutoProcessor.from_pretrained(model_dir)
     prompt = processor.apply_chat_template(messages(2), add_generation_prompt=True, tokenize=False)
