@@ -64,11 +64,14 @@ def summary(title, results, wall):
                 median_frames=statistics.median(frames) if frames else None, wall_s=wall, garments_per_s=n / wall)
 
 
-def save_drape(path: Path, r):
+def save_drape(path: Path, r, mesh):
+    """The draped mesh of result `r` of BoxMesh `mesh`, with its panels (bench/render_failures.py
+    draws it)."""
     import numpy as np
 
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(path, vertices=r.vertices.astype(np.float32), faces=r.faces.astype(np.int32),
+                        face_panel=np.asarray(mesh.face_panel, dtype=np.int16), panel_names=np.array(mesh.panel_names),
                         label=r.label, frames=r.frames)
 
 
@@ -110,7 +113,8 @@ def main():
     ap.add_argument("--json", help="write the per-garment reports and summaries here")
     ap.add_argument("--merge", action="store_true", help="lower with welded seams (default: unmerged, sewn)")
     ap.add_argument("--save-failures", metavar="DIR", help="write each failing garment's draped mesh here as "
-                    "NAME.npz (vertices float32 cm, faces int32), to study or render the failure without the device")
+                    "NAME.npz (vertices float32 cm, faces int32, face_panel, panel_names), to study or draw the "
+                    "failure without the device (bench/render_failures.py)")
     ap.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE",
                     help="SimConfig overrides for experiments, e.g. gravity=9.81 iterations=4")
     args = ap.parse_args()
@@ -159,7 +163,7 @@ def main():
                   f"{10 * r.max_penetration_cm:6.1f}", flush=True)
             results.append(r)
             if args.save_failures and not r.success and r.vertices is not None:
-                save_drape(Path(args.save_failures) / f"{r.name}.npz", r)
+                save_drape(Path(args.save_failures) / f"{r.name}.npz", r, meshes[k])
             if args.json:  # after every garment: a run stopped at a time limit keeps what it finished
                 report["garments"][title] = [x.to_dict() for x in results]
                 report["partial_wall_s"] = time.perf_counter() - t
