@@ -143,10 +143,10 @@ def run(name, args) -> int:
         print("gslc eval: no prediction has a ground truth of the same name", file=sys.stderr)
         return 2
     tasks = [batch.Task(batch.Item(pred[k], Path(k)), ()) for k in common]
-    drape = None
+    sim_settings = mesh_tasks = None
     if args.sim:  # what draping needs is checked before hours of scoring
         try:
-            drape = drape_settings(args)
+            sim_settings = drape_settings(args)  # (device, body, SimConfig)
             mesh_tasks = _mesh_tasks(tasks, args) if args.save_meshes else None
         except ImportError as e:
             print(f"gslc eval: --sim needs warp-lang ({e}); install with `pip install -e '.[sim]'`", file=sys.stderr)
@@ -186,9 +186,9 @@ def run(name, args) -> int:
                   repaired_ready=sum(x.repaired_ready for x in loaded) / n * 100,
                   evaluated=len(scores) / n * 100)
     rows = {s.name: as_dict(s) for s in scores}
-    if drape is not None:
+    if sim_settings is not None:
         try:
-            drapes = _drape(common, results, drape, mesh_tasks, args)
+            drapes = _drape(common, results, sim_settings, mesh_tasks, args)
         except batch.BatchError as e:
             return print_batch_error(e)
         report.update(drape_summary(drapes))
