@@ -27,9 +27,10 @@ from ..ir import Garment
 
 NOT_READY = "not_ready"  # the label of a prediction that is not simulator-ready, even after repair
 CACHE_FORMAT = 1  # bumped when a cache entry's layout changes
-# the code a drape depends on besides its key's data: lowering (lower, boxmesh, geometry, ir,
-# unionfind) and the solver (sim); paths relative to the gslc package
-DRAPE_SOURCES = ("sim", "lower", "boxmesh.py", "geometry.py", "ir.py", "unionfind.py")
+# the code a drape depends on besides its key's data: reading the key's text back into a garment
+# (parse, document), lowering (lower, boxmesh, geometry, ir, unionfind) and the solver (sim);
+# paths relative to the gslc package
+DRAPE_SOURCES = ("parse.py", "document.py", "sim", "lower", "boxmesh.py", "geometry.py", "ir.py", "unionfind.py")
 # labels that are not a property of the garment alone: a crash may be the device's (out of
 # memory), a timeout the machine's speed; they are draped again next time
 UNCACHED_LABELS = ("crashes", "timeout")
