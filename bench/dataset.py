@@ -3,7 +3,7 @@ a temporary GarmentCodeData-style tree of --garments folders, built with a local
 tokenizer (GSL + stats + token counts). Prints garments/s per core for --jobs 1 and 2, the peak
 RSS of the building process and of its workers, and where one garment's time goes.
 
-    python bench/dataset.py [--garments 5000] [--jobs 1,2]
+    python bench/dataset.py [--garments 5000] [--jobs 1,2]    (--jobs '': the per-step table only)
 """
 from __future__ import annotations
 
@@ -46,47 +46,51 @@ def train_tokenizer(path: Path) -> None:
     tk.save(str(path))
 
 
-def stages(tokenizer: Path) -> list[tuple[str, float]]:
-    """Milliseconds per garment of each step of a row, over the 164 shared specs, in this process."""
+def stages(tokenizer: Path, repeats: int = 3) -> list[tuple[str, float]]:
+    """CPU milliseconds per garment of each step of a row (build_row's calls, in its order), over
+    the 164 shared specs in this process: each step over all of them `repeats` times, the least
+    CPU time kept (other processes' load shows in wall time, much less in CPU time)."""
     from gslc.codec.fidelity import count_tokens
     from gslc.codec.garmentcode import encode, read_spec
-    from gslc.dataset.garment import DEFAULT_PASSES, garment_labels, side_files, topology_key
+    from gslc.dataset.garment import DEFAULT_PASSES, garment_labels, side_files, topology_key, tokenizer as load
     from gslc.document import compact_text, print_gsl
     from gslc.passes import run_analysis
-    from tokenizers import Tokenizer
 
     paths = spec_paths()
-    t = [time.perf_counter()]
-    specs = [read_spec(p)[0] for p in paths]
-    t.append(time.perf_counter())
-    gs = [encode(s)[0] for s in specs]
-    t.append(time.perf_counter())
-    texts = [print_gsl(g) for g in gs]
-    t.append(time.perf_counter())
-    for g in gs:
-        run_analysis(g, list(DEFAULT_PASSES))
-    t.append(time.perf_counter())
-    for p in paths:
-        garment_labels(p.parent)
-        side_files(p.parent, p.name)
-    t.append(time.perf_counter())
-    for g, text in zip(gs, texts):
-        topology_key(g)
-        count_tokens(text)
-    t.append(time.perf_counter())
-    tk = Tokenizer.from_file(str(tokenizer))
-    for text in texts:  # as build_row counts them
-        tk.encode_batch_fast([text, compact_text(text)])
-    t.append(time.perf_counter())
-    names = ["read + JSON", "encode (spec → quantized IR)", "print canonical GSL", "analysis passes (default)",
-             "design params + side files", "topology key + lexical tokens", "BPE token counts (both layouts)"]
-    return [(n, (b - a) * 1000 / len(paths)) for n, a, b in zip(names, t, t[1:])]
+    tk = load(str(tokenizer))
+    state: dict = {}
+
+    def step(fn):
+        return lambda: [fn(i, p) for i, p in enumerate(paths)]
+
+    steps = [
+        ("read + JSON", step(lambda i, p: state.setdefault("spec", {}).__setitem__(i, read_spec(p)[0]))),
+        ("encode (spec → quantized IR)", step(lambda i, p: state.setdefault("g", {}).__setitem__(i, encode(state["spec"][i])[0]))),
+        ("analysis passes (default)", step(lambda i, p: run_analysis(state["g"][i], list(DEFAULT_PASSES)))),
+        ("print canonical GSL", step(lambda i, p: state.setdefault("text", {}).__setitem__(i, print_gsl(state["g"][i])))),
+        ("design params (labels)", step(lambda i, p: garment_labels(p.parent))),
+        ("side files + source path", step(lambda i, p: (side_files(p.parent, p.name.removesuffix("_specification.json")),
+                                                        str(p.resolve())))),
+        ("topology key", step(lambda i, p: topology_key(state["g"][i]))),
+        ("lexical token count", step(lambda i, p: count_tokens(state["text"][i]))),
+        ("compact layout (compact_text)", step(lambda i, p: state.setdefault("compact", {}).__setitem__(i, compact_text(state["text"][i])))),
+        ("BPE token counts (both layouts)", step(lambda i, p: tk.encode_batch_fast([state["text"][i], state["compact"][i]]))),
+    ]
+    out = []
+    for name, fn in steps:
+        best = float("inf")
+        for _ in range(repeats):
+            t = time.process_time()
+            fn()
+            best = min(best, time.process_time() - t)
+        out.append((name, best * 1000 / len(paths)))
+    return out
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--garments", type=int, default=5000)
-    ap.add_argument("--jobs", default="1,2", help="comma-separated --jobs values to measure")
+    ap.add_argument("--jobs", default="1,2", help="comma-separated --jobs values to measure ('' for none: the steps only)")
     args = ap.parse_args()
     if not SHARED.is_dir():
         sys.exit(f"no {SHARED}")
@@ -98,7 +102,7 @@ def main():
         print(f"{args.garments} garment folders (the 164 shared ones replicated), BPE tokenizer (2048)")
         print(f"{'jobs':>4} {'seconds':>8} {'garments/s':>11} {'per core':>9} {'per CPU-s':>10} "
               f"{'parent RSS MB':>14} {'worker RSS MB':>14} {'load avg':>9}")
-        for jobs in map(int, args.jobs.split(",")):
+        for jobs in [int(j) for j in args.jobs.split(",") if j]:
             out = tmp / f"out{jobs}"
             # a fresh process per run: its own peak RSS (getrusage's children = the pool's workers)
             code = ("import resource, sys, time; from gslc.dataset import build, RowOptions; "
@@ -118,9 +122,10 @@ def main():
                   f"{int(child_kb) / 1024 if jobs > 1 else 0:14.0f} {os.getloadavg()[0]:9.1f}")
         tokenizer = tmp / "tokenizer.json"
         steps = stages(tokenizer)
-    print("\none garment, in this process (ms, the 164 shared specs):")
+    print("\none garment, in this process (CPU ms, least of 3 runs over the 164 shared specs):")
     for name, ms in steps:
         print(f"  {name:34} {ms:7.2f}")
+    print(f"  {'total':34} {sum(ms for _, ms in steps):7.2f}")
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ import hashlib
 import re
 from collections import Counter
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from pathlib import Path
 
 from .. import batch
@@ -108,34 +109,48 @@ def garment_labels(folder: Path) -> tuple[dict[str, str | None], list[Diagnostic
     """`design.meta.{upper,wb,bottom}.v` of the folder's design_params.yaml (all None without one).
 
     Only the `meta:` block is parsed when it can be cut out (GarmentCodeData writes it with two
-    spaces under `design:`): the whole 14 KB file through PyYAML costs more than the rest of a row."""
+    spaces under `design:`): the whole 14 KB file through PyYAML costs more than the rest of a row.
+    A dataset has few distinct blocks (its garment types' combinations), so each is parsed once."""
     path = folder / "design_params.yaml"
-    labels: dict[str, str | None] = dict.fromkeys(LABEL_KEYS)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        return labels, []
+        return dict.fromkeys(LABEL_KEYS), []
     except (OSError, ValueError) as e:
-        return labels, [_design_problem(path, f"cannot read it: {e}")]
+        return dict.fromkeys(LABEL_KEYS), [_design_problem(path, f"cannot read it: {e}")]
+    meta = _META_BLOCK.search(text)
+    values, why = _block_labels(meta.group(1)) if meta is not None else _labels(text, block=False)
+    return dict(zip(LABEL_KEYS, values)), [_design_problem(path, why)] if why else []
+
+
+def _labels(text: str, block: bool) -> tuple[tuple[str | None, ...], str | None]:
+    """The labels in YAML text (the `meta:` block's lines, or the whole file), or all None and
+    why they cannot be read."""
     import yaml
 
     loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    none = (None,) * len(LABEL_KEYS)
     try:
-        block = _META_BLOCK.search(text)
-        if block is not None:
-            meta = yaml.load("meta:\n" + block.group(1), Loader=loader)["meta"]
+        if block:
+            meta = yaml.load("meta:\n" + text, Loader=loader)["meta"]
         else:
             doc = yaml.load(text, Loader=loader)
             meta = doc.get("design", {}).get("meta", {}) if isinstance(doc, dict) else None
     except yaml.YAMLError as e:
-        return labels, [_design_problem(path, f"not YAML: {str(e).splitlines()[0]}")]
+        return none, f"not YAML: {str(e).splitlines()[0]}"
     if not isinstance(meta, dict):
-        return labels, [_design_problem(path, "design.meta is not a mapping")]
+        return none, "design.meta is not a mapping"
+    values = []
     for k in LABEL_KEYS:
         v = meta.get(k)
         v = v.get("v") if isinstance(v, dict) else None
-        labels[k] = v if isinstance(v, str) else None
-    return labels, []
+        values.append(v if isinstance(v, str) else None)
+    return tuple(values), None
+
+
+@lru_cache(maxsize=4096)
+def _block_labels(lines: str) -> tuple[tuple[str | None, ...], str | None]:
+    return _labels(lines, block=True)
 
 
 def _design_problem(path: Path, why: str) -> Diagnostic:
