@@ -61,27 +61,29 @@ EOF
       --body device/data/mean_all.obj --segmentation device/data/ggg_body_segmentation.json "$@"
     ;;
   pass)
-    # One call, everything under $OUT: the 164 at the protocol in batches of 82 (refilled), then one
-    # garment at a time on every third of them (name order) for the latency median, for what is left
-    # of the call's 10 minutes; failing garments' draped meshes come back as failures.tar.gz (the
-    # pictures are rendered from them afterwards, on any machine: bench/render_failures.py).
+    # One call, everything under $OUT (at most 8 files come back, 16 MiB each): the 164 at the
+    # protocol in batches of 82 (refilled); with VARIANT (SimConfig overrides, e.g.
+    # VARIANT=untangle_frames=5) the pass's failures again with them; then one garment at a time on
+    # every third of the 164 (name order) for the latency median, for what is left of the call's
+    # 10 minutes. pass.log holds the machine, the commit and every step's output; the failing
+    # garments' draped meshes come back as failures.tar.xz.* (cat them; bench/render_failures.py
+    # draws them).
     : "${OUT:?set OUT}"
     "$0" install
-    { nvidia-smi -L; cat device/whl/COMMIT; date -u; } > "$OUT/machine.txt"
+    LOG="$OUT/pass.log"
+    { nvidia-smi -L; echo "commit $(cat device/whl/COMMIT)"; date -u; } > "$LOG"
     timeout "${BATCHED_S:-400}" "$0" bench --device cuda --resolution 1 --mode batched --batch 82 \
-      --json "$OUT/batched.json" --save-failures /tmp/failures > "$OUT/batched.log" 2>&1 || echo "batched: exit $?" >> "$OUT/batched.log"
-    tail -n 4 "$OUT/batched.log"
-    tar czf "$OUT/failures.tar.gz" -C /tmp failures 2>/dev/null || true
-    if [ -n "${VARIANT:-}" ]; then  # the pass's failures again with SimConfig overrides, e.g. VARIANT=untangle_frames=5
+      --json "$OUT/batched.json" --save-failures /tmp/failures >> "$LOG" 2>&1 || echo "batched: exit $?" >> "$LOG"
+    tar cf - -C /tmp failures 2>/dev/null | xz -6 -T0 | split -b 15M -d - "$OUT/failures.tar.xz." || true
+    if [ -n "${VARIANT:-}" ]; then
       timeout "${VARIANT_S:-120}" "$0" bench --device cuda --resolution 1 --mode batched --batch 82 \
-        --failures-of "$OUT/batched.json" --set $VARIANT --json "$OUT/variant.json" > "$OUT/variant.log" 2>&1 \
-        || echo "variant: exit $?" >> "$OUT/variant.log"
-      tail -n 4 "$OUT/variant.log"
+        --failures-of "$OUT/batched.json" --set $VARIANT --json "$OUT/variant.json" >> "$LOG" 2>&1 \
+        || echo "variant: exit $?" >> "$LOG"
     fi
     timeout "${SEQUENTIAL_S:-120}" "$0" bench --device cuda --resolution 1 --mode sequential \
       --only $(ls device/garments | sed 's/.gsl.json$//' | awk 'NR % 3 == 1') \
-      --json "$OUT/sequential.json" > "$OUT/sequential.log" 2>&1 || echo "sequential: exit $?" >> "$OUT/sequential.log"
-    tail -n 4 "$OUT/sequential.log"
+      --json "$OUT/sequential.json" >> "$LOG" 2>&1 || echo "sequential: exit $?" >> "$LOG"
+    grep -A3 "^| garments" "$LOG" || tail -n 20 "$LOG"
     ;;
   edit)
     shift
