@@ -90,17 +90,20 @@ def edge_params(edge) -> list[str]:
 def _curve_samples(panels, meta: Meta) -> list[np.ndarray]:
     """σ · geometry.samples(edge) of every curved edge (panels, then edges, in order), bit for bit.
 
-    The Bézier edges of the whole garment are evaluated at once with geometry.evaluate's own
-    arithmetic, term by term in its order (the same IEEE operations on the same operands, so the
-    same bits; the Bernstein weights are computed once on its (N, 1) shapes); arcs, whose cos/sin
-    are left to geometry, one by one. Per-edge NumPy calls cost more than the arithmetic."""
+    Per-edge NumPy calls on 8 points cost more than the arithmetic, so the garment's curves are
+    evaluated together with geometry's own operations, term by term in its order (the same IEEE
+    operations on the same operands give the same bits): Béziers as geometry.evaluate (the
+    Bernstein weights computed once, on its (N, 1) shapes), arcs as geometry.arc_circle in plain
+    floats with np.hypot, np.cos and np.sin called per arc on the arrays geometry gives them.
+    (evaluate's t = 0 / t = 1 end fix-ups never apply: sample parameters are k / (N + 1).)"""
     t = geometry.sample_parameters(meta.samples)[:, None]
     s = 1 - t
     quad = (s * s, 2 * s * t, t * t)
     cubic = (s ** 3, 3 * s * s * t, 3 * s * t * t, t ** 3)
     out: list = []
     ends: dict[type, tuple[list, list, list]] = {Quadratic: ([], [], []), Cubic: ([], [], [])}
-    slots: dict[type, list[int]] = {Quadratic: [], Cubic: []}
+    slots: dict[type, list[int]] = {Quadratic: [], Cubic: [], Arc: []}
+    arcs: list[tuple[float, float, float, np.ndarray, np.ndarray]] = []  # centre x, y, radius, cos, sin
     for p in panels:
         v = p.vertices
         n = len(v)
@@ -108,8 +111,14 @@ def _curve_samples(panels, meta: Meta) -> list[np.ndarray]:
             if isinstance(e, Line):
                 continue
             kind = Quadratic if isinstance(e, Quadratic) else Cubic if isinstance(e, Cubic) else None
-            if kind is None:  # an arc (or what geometry makes of any other edge)
-                out.append(geometry.samples(e, v[i], v[(i + 1) % n], meta.samples) * meta.scale)
+            if kind is None:
+                (x0, y0), (x1, y1) = v[i].tolist(), v[(i + 1) % n].tolist()
+                if not isinstance(e, Arc) or e.sagitta < 1e-9 or (abs(x1 - x0) < 1e-12 and abs(y1 - y0) < 1e-12):
+                    out.append(geometry.samples(e, v[i], v[(i + 1) % n], meta.samples) * meta.scale)
+                    continue
+                arcs.append(_arc_terms(e, x0, y0, x1, y1, t[:, 0]))
+                slots[Arc].append(len(out))
+                out.append(None)
                 continue
             p0s, p1s, controls = ends[kind]
             p0s.append(v[i])
@@ -130,10 +139,35 @@ def _curve_samples(panels, meta: Meta) -> list[np.ndarray]:
         pts = weights[0] * cps[0][:, None, :]
         for w, cp in zip(weights[1:], cps[1:]):
             pts = pts + w * cp[:, None, :]
-        pts = pts * meta.scale
-        for k, slot in enumerate(slots[kind]):
-            out[slot] = pts[k]
+        _fill(out, slots[kind], pts * meta.scale)
+    if arcs:
+        cx, cy, r, cos, sin = (np.array(a) for a in zip(*arcs))
+        # geometry.evaluate: c + r · (cos, sin)
+        pts = np.stack([cx[:, None] + r[:, None] * cos, cy[:, None] + r[:, None] * sin], axis=2)
+        _fill(out, slots[Arc], pts * meta.scale)
     return out
+
+
+def _fill(out: list, slots: list[int], rows: np.ndarray) -> None:
+    for k, slot in enumerate(slots):
+        out[slot] = rows[k]
+
+
+def _arc_terms(e: Arc, x0: float, y0: float, x1: float, y1: float, t: np.ndarray):
+    """geometry.arc_circle's centre and radius and the cos and sin of evaluate's angles at t, for
+    an arc that is not flat, in their operations: (centre x, centre y, radius, cos, sin)."""
+    dx, dy = x1 - x0, y1 - y0
+    chord = float(np.hypot(dx, dy))
+    sag = e.sagitta * chord
+    r = geometry.radius_from_sagitta(e.sagitta, chord)
+    bx, by = -dy / chord, dx / chord  # perp(d) / chord: the left normal
+    if e.right:
+        bx, by = -bx, -by
+    cx, cy = (x0 + x1) / 2 + bx * (sag - r), (y0 + y1) / 2 + by * (sag - r)
+    a0 = math.atan2(y0 - cy, x0 - cx)
+    full = 2 * math.atan2(chord / 2, r - sag)
+    ang = a0 + (full if e.right else -full) * t
+    return cx, cy, r, np.cos(ang), np.sin(ang)
 
 
 def _edge_text(edge, samples: str | None) -> str:
