@@ -74,7 +74,7 @@ def stages(tokenizer: Path, repeats: int = 3) -> list[tuple[str, float]]:
         ("topology key", step(lambda i, p: topology_key(state["g"][i]))),
         ("lexical token count", step(lambda i, p: count_tokens(state["text"][i]))),
         ("compact layout (compact_text)", step(lambda i, p: state.setdefault("compact", {}).__setitem__(i, compact_text(state["text"][i])))),
-        ("BPE token counts (both layouts)", step(lambda i, p: tk.encode_batch_fast([state["text"][i], state["compact"][i]]))),
+        ("BPE token counts (both layouts)", step(lambda i, p: [tk.encode_batch_fast([state[k][i]]) for k in ("text", "compact")])),
     ]
     out = []
     for name, fn in steps:

@@ -226,6 +226,8 @@ def _worker_init() -> None:
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)
+    # likewise the tokenizers library's Rayon threads (dataset token counts): 22 % more CPU a garment
+    os.environ["TOKENIZERS_PARALLELISM"] = "false"
 
 
 def _worker_terminated(signum, frame) -> None:

@@ -233,7 +233,9 @@ def build_row(options: RowOptions, task: batch.Task) -> batch.Outcome:
     )
     if options.tokenizer is not None:
         tk = tokenizer(options.tokenizer)
-        # encode_batch_fast (tokenizers >= 0.20) skips the offsets: a third less time than encode
-        both = getattr(tk, "encode_batch_fast", tk.encode_batch)([text, compact_text(text)])
-        row["tokens_canonical"], row["tokens_compact"] = (len(e.ids) for e in both)
+        # encode_batch_fast (tokenizers >= 0.20) skips the offsets: a third less time than encode.
+        # One text a call: a batch of two goes to Rayon's threads, whose waiting cost 20-40 % more
+        # CPU than the encoding (the process pool is the parallelism; see batch._worker_init)
+        encode_fast = getattr(tk, "encode_batch_fast", tk.encode_batch)
+        row["tokens_canonical"], row["tokens_compact"] = (len(encode_fast([t])[0].ids) for t in (text, compact_text(text)))
     return batch.Outcome(True, diagnostics=diags, result=row)
