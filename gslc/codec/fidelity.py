@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import re
+from collections import Counter
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -35,9 +36,23 @@ class Fidelity:
 
 
 TOKEN_RE = re.compile(r'"(?:[^"\\]|\\.)*"|-?\d+(?:\.\d+)?|[{}\[\]:,]')
+# outside strings, for counting TOKEN_RE's numbers in ASCII text: digits -> "d", "." kept, the rest a space
+_NUMBER_CHARS = str.maketrans({chr(c): "d" if chr(c).isdigit() else chr(c) if chr(c) == "." else " " for c in range(128)})
+_MAPPED_NUMBER = re.compile(r"d+(?:\.d+)?")
 
 
 def count_tokens(text: str) -> int:
+    """len(TOKEN_RE.findall(text)); for text without escapes whose strings all close and whose
+    rest is ASCII (any GSL document gslc prints, unless a name needs an escape) counted ~5x
+    faster with C-speed string methods: one token per string, per punctuation mark outside
+    strings, and per number there (TOKEN_RE's numbers of each distinct digit/dot word, once)."""
+    if "\\" not in text:
+        parts = text.split('"')
+        outside = " ".join(parts[::2])  # (a space keeps the tokens on either side of a string apart)
+        if len(parts) % 2 and outside.isascii():
+            words = Counter(outside.translate(_NUMBER_CHARS).split())
+            numbers = sum(n * len(_MAPPED_NUMBER.findall(w)) for w, n in words.items())
+            return len(parts) // 2 + numbers + sum(map(outside.count, "{}[]:,"))
     return len(TOKEN_RE.findall(text))
 
 
