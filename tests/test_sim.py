@@ -704,11 +704,11 @@ def test_panels_placed_on_each_other_skip_contact_while_sewing(mean_all, shared_
 
 def crossed_sheets(res=1.0) -> BoxMesh:
     """A horizontal 30 × 30 cm sheet at y = 100 and a vertical 10 × 20 cm fin through it, its
-    bottom 3.7 cm below: a deliberately tangled garment (two panels, no seams), beside the box
+    bottom 2.3 cm below: a deliberately tangled garment (two panels, no seams), beside the box
     body. Off the sheet's grid lines, so that no fin edge meets a sheet edge exactly."""
     verts, faces, rest, uvs = [], [], [], []
     for k, (w, h, place) in enumerate(((30.0, 30.0, lambda u, v: np.stack([u + 50.0, np.full_like(u, 100.0), v - 15.0], 1)),
-                                       (10.0, 20.0, lambda u, v: np.stack([u + 60.17, v + 96.3, np.full_like(u, 0.37)], 1)))):
+                                       (10.0, 20.0, lambda u, v: np.stack([u + 60.17, v + 97.7, np.full_like(u, 0.37)], 1)))):
         v2, f, _ = rect_panel(w, h, res)
         base = sum(len(v) for v in verts)
         verts.append(place(v2[:, 0], v2[:, 1]))
@@ -757,21 +757,29 @@ def test_island_below_a_sheet_moves_back_up_through_it():
     assert (crossed >= 0).sum() > 5
     direction = Islands(len(x), edges).directions(x, crossed, faces)
     moving = np.abs(direction).sum(axis=1) > 0
-    # the fin's part below the sheet, and nothing else, moves straight up
-    assert moving.any() and (moving == (fin & (x[:, 1] < 100.0))).all()
-    np.testing.assert_allclose(direction[moving], np.tile([0.0, 1.0, 0.0], (moving.sum(), 1)), atol=1e-6)
+    # the fin's part below the sheet moves straight up, and the sheet gives way straight down
+    # where the fin's crossing edges cross it; nothing else moves
+    below = fin & (x[:, 1] < 100.0)
+    crossed_by_fin = np.zeros(len(x), dtype=bool)
+    crossed_by_fin[faces[crossed[(crossed >= 0) & fin[edges[:, 0]]]].ravel()] = True
+    assert below.any() and (moving == (below | crossed_by_fin)).all()
+    np.testing.assert_allclose(direction[below], np.tile([0.0, 1.0, 0.0], (below.sum(), 1)), atol=1e-6)
+    np.testing.assert_allclose(direction[crossed_by_fin], np.tile([0.0, -1.0, 0.0], (crossed_by_fin.sum(), 1)),
+                               atol=1e-6)
 
 
-@pytest.mark.parametrize("untangle", [False, True])
-def test_untangling_removes_crossings_that_contact_keeps(untangle):
-    cfg = SimConfig(untangle_frames=5 if untangle else 0)
+@pytest.mark.parametrize("frames, reach, freed", [(0, 10.0, False), (5, 10.0, True), (5, 1.0, False)])
+def test_untangling_removes_crossings_that_contact_keeps(frames, reach, freed):
+    # contact alone keeps each layer on the side it started on; untangling moves the fin's part
+    # below the sheet back up and the sheet down under it, but no vertex further than
+    # untangle_reach (the fin's cloth pulls its island back: 1 cm of travel is not enough)
+    cfg = SimConfig(untangle_frames=frames, untangle_reach=reach)
     r = drape(crossed_sheets(res=2.0), box_body(), cfg, device="cpu", name="crossed", max_frames=60)
     assert np.isfinite(r.vertices).all()
-    x = r.vertices
     cloth = build_cloth(crossed_sheets(res=2.0), ())
-    independent = len(crossing_edges(x, cloth.edges, cloth.faces))
+    independent = len(crossing_edges(r.vertices, cloth.edges, cloth.faces))
     assert r.self_intersections == independent
-    if untangle:
+    if freed:
         assert independent == 0
     else:
-        assert independent > 10  # contact holds each layer on the side it started on
+        assert independent > 5

@@ -549,14 +549,22 @@ def zero_stats(stats: wp.array2d[float]):
 # ---------------------------------------------------------------- final measurements
 
 @wp.kernel
-def untangle_step(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], direction: wp.array[wp.vec3], step: float):
+def untangle_step(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], direction: wp.array[wp.vec3],
+                  untangling: wp.array[int], reach_left: wp.array[float], step: float):
     """Move island vertices `step` along their untangling direction, position and previous
-    position alike: a shift, no velocity (gslc.sim.untangle)."""
+    position alike: a shift, no velocity (gslc.sim.untangle). A vertex moves at most its
+    `reach_left` in all: a piece that stays cut off (held by a seam, say) would otherwise be
+    dragged on at the untangling speed for ever and tear its seams (metres apart, on the GPU)."""
     i = wp.tid()
-    d = direction[i]
-    if d[0] != 0.0 or d[1] != 0.0 or d[2] != 0.0:
-        x[i] = x[i] + d * step
-        x_prev[i] = x_prev[i] + d * step
+    if untangling[i] == 0:
+        return
+    s = wp.min(step, reach_left[i])
+    x[i] = x[i] + direction[i] * s
+    x_prev[i] = x_prev[i] + direction[i] * s
+    reach_left[i] = reach_left[i] - s
+    if reach_left[i] <= 0.0:
+        untangling[i] = 0
+        direction[i] = wp.vec3(0.0)
 
 
 @wp.func

@@ -81,6 +81,7 @@ class SimConfig:
     # self-crossing edges cut off move back through the cloth at untangle_speed; 0 frames: off
     untangle_frames: int = 0
     untangle_speed: float = 30.0  # cm/s
+    untangle_reach: float = 10.0  # cm a vertex may be moved by untangling in all
     self_filter_edges: float = 3.0  # same-panel cloth this many mean edge lengths apart in the pattern never collides
     friction: float = 0.5  # GarmentCode body_friction
     # body parts that panels other than sleeves and cuffs pass through while sewing (GarmentCode's

@@ -54,7 +54,7 @@ class GarmentState:
 # to a new batch takes with it (x_prev, x_frame and the candidate lists are rebuilt from x, the
 # Lagrange multipliers and stitch vias every substep or frame)
 PERSISTENT = ("x", "v", "near", "plane_p", "plane_n", "crevice", "last_x", "last_move", "plane_hold", "target_y",
-              "untangle_dir", "untangling")
+              "untangle_dir", "untangling", "reach_left")
 SWITCHES = ("h_gravity", "h_closing", "h_attach", "h_friction", "h_self_keep")
 
 
@@ -153,6 +153,7 @@ class BatchSolver:
         self.edge_face = wp.zeros(len(edges), dtype=int, device=d)  # kernels.self_crossings
         self.untangle_dir = wp.zeros(len(x), dtype=wp.vec3, device=d)  # gslc.sim.untangle
         self.untangling = wp.zeros(len(x), dtype=int, device=d)
+        self.reach_left = wp.full(len(x), cfg.untangle_reach, dtype=float, device=d)
         self.islands: dict[int, Islands] = {}  # per garment, set up at its first untangling
         self.tri = _wp(faces.reshape(-1).astype(np.int32), int, d)
         self.partner_offsets = _wp(partner_offsets.astype(np.int32), int, d)
@@ -277,8 +278,8 @@ class BatchSolver:
                                               cfg.self_thickness, self.untangling, self.dx], device=d)
                 wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, self.vgar, self.self_keep], device=d)
             if cfg.untangle_frames > 0:
-                wp.launch(K.untangle_step, n, [self.x, self.x_prev, self.untangle_dir, cfg.untangle_speed * dt],
-                          device=d)
+                wp.launch(K.untangle_step, n, [self.x, self.x_prev, self.untangle_dir, self.untangling,
+                                               self.reach_left, cfg.untangle_speed * dt], device=d)
             self._launch_body_contact(sweep=0)
             wp.launch(K.update_velocity, n, [self.x, self.x_prev, self.v, self.vgar, self.active, self.closing,
                                              damping, math.exp(-cfg.closing_damping * dt), cfg.drag, cfg.max_speed, dt],
@@ -453,6 +454,7 @@ class BatchSolver:
             direction[a:b] = self.islands[g].directions(x[a:b], local, c.faces)
             changed = True
         if changed:
+            direction[self.reach_left.numpy() <= 0.0] = 0.0
             self.untangle_dir.assign(direction)
             self.untangling.assign(direction.any(axis=1).astype(np.int32))
 

@@ -81,17 +81,31 @@ class Islands:
         normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
         total = np.zeros((len(sizes), 3))
         count = np.zeros(len(sizes))
+        into = np.zeros((len(u), 3))
+        on_boundary = np.zeros(len(u), dtype=bool)
         for inside, outside in ((v, u), (u, v)):
             piece = part[inside]
             boundary = (part[outside] != piece) & island[piece]
             # the way into the island through the crossed layer
-            into = np.sign(np.einsum("ij,ij->i", x[inside] - x[outside], normal))[:, None] * normal
-            np.add.at(total, piece[boundary], into[boundary])
+            way = np.sign(np.einsum("ij,ij->i", x[inside] - x[outside], normal))[:, None] * normal
+            np.add.at(total, piece[boundary], way[boundary])
             np.add.at(count, piece[boundary], 1)
+            into[boundary] = way[boundary]
+            on_boundary |= boundary
         length = np.linalg.norm(total, axis=1)
         moves = island & (count > 0) & (length >= min_agreement * np.maximum(count, 1))
         back = np.zeros_like(total)
         back[moves] = -total[moves] / length[moves, None]
         on = moves[part]
         direction[on] = back[part[on]]
+        # the crossed layer gives way the other way where the island's boundary crosses it (the
+        # two surfaces share the correction, as in contour minimization): moving the island
+        # alone, the cloth it hangs from pulled it back and it ran out of reach first
+        sides = on_boundary & moves[part[np.where(island[part[v]], v, u)]]
+        if sides.any():
+            give = np.zeros((self.n, 3))
+            np.add.at(give, f[sides].reshape(-1), np.repeat(into[sides], 3, axis=0))
+            norm = np.linalg.norm(give, axis=1)
+            layer = (norm > 0) & ~on
+            direction[layer] = give[layer] / norm[layer, None]
         return direction
