@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import replace
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -162,10 +163,15 @@ def _endpoints(edges_v, n: int, where: str, path) -> list[tuple[int, int]]:
     return ends
 
 
+@lru_cache(maxsize=256)
+def _chained(n: int) -> list[tuple[int, int]]:
+    return [(i, (i + 1) % n) for i in range(n)]
+
+
 def _chain(ends, n, where, diags):
     """Order edges into the loop v0 → v1 → ...; returns [(source index, reversed?)] and the
     vertex order, or None when the endpoints do not form one loop."""
-    if all(ends[i] == (i, (i + 1) % n) for i in range(len(ends))) and len(ends) == n:
+    if len(ends) == n and ends == _chained(n):
         return [(i, False) for i in range(n)], list(range(n))
     by_vertex: dict[int, list[int]] = {}
     for k, (a, b) in enumerate(ends):
@@ -277,8 +283,12 @@ def _panel(name: str, pv, unit: float, absolute: bool, meta: Meta, diags) -> tup
     order, vorder = chain
     edges, emap = [], {}
     for new_i, (src, rev) in enumerate(order):
-        ev, epath = edges_v[src], path + ("edges", src)
-        what = f"{where} edge {src}"
+        ev = edges_v[src]
+        if "label" not in ev and "curvature" not in ev:  # an unlabelled line: nothing to check
+            edges.append(Line())
+            emap[src] = new_i
+            continue
+        epath, what = path + ("edges", src), f"{where} edge {src}"
         label = _optional(ev, "label", what, epath)
         label = None if label is None else _text(label, f"{what} label", epath + ("label",))
         cur = _optional(ev, "curvature", what, epath)
@@ -295,7 +305,8 @@ def _panel(name: str, pv, unit: float, absolute: bool, meta: Meta, diags) -> tup
                        path + ("rotation",)))
     label = _optional(pv, "label", where, path)
     label = None if label is None else _text(label, f"{where} label", path + ("label",))
-    verts, placement = raw[vorder], Placement(t, r)
+    # (raw is this panel's own array: no copy of it when the loop keeps the vertex order)
+    verts, placement = raw if vorder == list(range(len(raw))) else raw[vorder], Placement(t, r)
     problem = _out_of_range(where, verts, placement, edges, meta, path)
     if problem is not None:
         raise problem
@@ -311,7 +322,10 @@ def _stitch_ends(st, k: int) -> tuple[list[tuple[str, int]], bool]:
     if not ok:
         raise _Unusable("GSL708", f"stitch {k} must be [{{\"panel\": name, \"edge\": index}}, {{...}}] "
                         f"(+ \"right_wrong\"), found {_shown(st)}", path)
-    ends = [(_text(end["panel"], f"stitch {k} panel", path), end["edge"]) for end in st[:2]]
+    for end in st[:2]:
+        if not end["panel"].isascii():  # (the message only when it may be needed)
+            _text(end["panel"], f"stitch {k} panel", path)
+    ends = [(end["panel"], end["edge"]) for end in st[:2]]
     return ends, len(st) == 3 and st[2] == "right_wrong"
 
 
@@ -359,15 +373,15 @@ def _garment(spec: Any, meta: Meta | None) -> tuple[Garment | None, list[Diagnos
     if absolute:
         diags.append(make("GSL704", "absolute curvature coordinates converted to relative", ()))
     panels, edge_maps, failed = [], {}, set()
-    for name in sorted(panels_v):
-        try:
-            with np.errstate(over="ignore", invalid="ignore"):  # huge inputs overflow: _out_of_range says so
+    with np.errstate(over="ignore", invalid="ignore"):  # huge inputs overflow: _out_of_range says so
+        for name in sorted(panels_v):
+            try:
                 panel, edge_maps[name] = _panel(name, panels_v[name], unit, absolute, meta, diags)
-        except _Unusable as e:
-            diags.append(e.diagnostic)
-            failed.add(name)
-            continue
-        panels.append(panel)
+            except _Unusable as e:
+                diags.append(e.diagnostic)
+                failed.add(name)
+                continue
+            panels.append(panel)
     stitches_v = pattern.get("stitches", [])
     if not isinstance(stitches_v, list):
         diags.append(make("GSL708", f"pattern.stitches must be an array, found {_shown(stitches_v)}",
