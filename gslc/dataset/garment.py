@@ -237,5 +237,5 @@ def build_row(options: RowOptions, task: batch.Task) -> batch.Outcome:
         # One text a call: a batch of two goes to Rayon's threads, whose waiting cost 20-40 % more
         # CPU than the encoding (the process pool is the parallelism; see batch._worker_init)
         encode_fast = getattr(tk, "encode_batch_fast", tk.encode_batch)
-        row["tokens_canonical"], row["tokens_compact"] = (len(encode_fast([t])[0].ids) for t in (text, compact_text(text)))
+        row["tokens_canonical"], row["tokens_compact"] = (len(encode_fast([t])[0]) for t in (text, compact_text(text)))
     return batch.Outcome(True, diagnostics=diags, result=row)
