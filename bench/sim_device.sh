@@ -62,7 +62,8 @@ EOF
     ;;
   pass)
     # One call, everything under $OUT (at most 8 files come back, 16 MiB each): the 164 at the
-    # protocol in batches of 82 (refilled); with VARIANT (SimConfig overrides, e.g.
+    # protocol in batches of 82 (refilled); with SECOND (SimConfig overrides) all of them again with
+    # those, to compare two settings in one call; with VARIANT (SimConfig overrides, e.g.
     # VARIANT=untangle_frames=5) the pass's failures again with them; then one garment at a time on
     # every third of the 164 (name order) for the latency median, for what is left of the call's
     # 10 minutes. pass.log holds the machine, the commit and every step's output; the failing
@@ -75,6 +76,10 @@ EOF
     timeout "${BATCHED_S:-400}" "$0" bench --device cuda --resolution 1 --mode batched --batch 82 \
       --json "$OUT/batched.json" --save-failures /tmp/failures >> "$LOG" 2>&1 || echo "batched: exit $?" >> "$LOG"
     tar cf - -C /tmp failures 2>/dev/null | xz -6 -T0 | split -b 15M -d - "$OUT/failures.tar.xz." || true
+    if [ -n "${SECOND:-}" ]; then  # all 164 again with SimConfig overrides, e.g. SECOND=untangle_frames=0
+      timeout "${SECOND_S:-300}" "$0" bench --device cuda --resolution 1 --mode batched --batch 82 \
+        --set $SECOND --json "$OUT/second.json" >> "$LOG" 2>&1 || echo "second: exit $?" >> "$LOG"
+    fi
     if [ -n "${VARIANT:-}" ]; then
       timeout "${VARIANT_S:-120}" "$0" bench --device cuda --resolution 1 --mode batched --batch 82 \
         --failures-of "$OUT/batched.json" --set $VARIANT --json "$OUT/variant.json" >> "$LOG" 2>&1 \

@@ -773,7 +773,7 @@ def test_untangling_removes_crossings_that_contact_keeps(frames, reach, freed):
     # contact alone keeps each layer on the side it started on; untangling moves the fin's part
     # below the sheet back up and the sheet down under it, but no vertex further than
     # untangle_reach (the fin's cloth pulls its island back: 1 cm of travel is not enough)
-    cfg = SimConfig(untangle_frames=frames, untangle_reach=reach)
+    cfg = SimConfig(untangle_frames=frames, untangle_reach=reach, untangle_min_crossings=1)  # the fin: ~25 edges
     r = drape(crossed_sheets(res=2.0), box_body(), cfg, device="cpu", name="crossed", max_frames=60)
     assert np.isfinite(r.vertices).all()
     cloth = build_cloth(crossed_sheets(res=2.0), ())

@@ -79,9 +79,13 @@ class SimConfig:
     late_frames: int = 600
     # untangling (gslc.sim.untangle): every untangle_frames frames of a garment, the islands its
     # self-crossing edges cut off move back through the cloth at untangle_speed; 0 frames: off
-    untangle_frames: int = 0
+    untangle_frames: int = 5
     untangle_speed: float = 30.0  # cm/s
     untangle_reach: float = 10.0  # cm a vertex may be moved by untangling in all
+    # garments with fewer crossing edges are left alone: a few crossings at seams are harmless
+    # (half the H100 pass's successes end with 3 or fewer, GarmentCode allows 300), and each
+    # untangling costs ~30 ms of host time per 20k-vertex garment
+    untangle_min_crossings: int = 30
     self_filter_edges: float = 3.0  # same-panel cloth this many mean edge lengths apart in the pattern never collides
     friction: float = 0.5  # GarmentCode body_friction
     # body parts that panels other than sleeves and cuffs pass through while sewing (GarmentCode's

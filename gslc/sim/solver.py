@@ -439,18 +439,21 @@ class BatchSolver:
         """Give the islands these garments' self-crossings cut off their direction back
         (gslc.sim.untangle); the other vertices of these garments stop untangling."""
         edge_face = self.crossings(garments)
-        x = self.x.numpy()
+        x = None
         direction = self.untangle_dir.numpy()
         changed = False
         for g in garments:
             a, b = self.starts[g], self.starts[g + 1]
             crossed = edge_face[self.edge_starts[g]:self.edge_starts[g + 1]]
-            if (crossed < 0).all() and not direction[a:b].any():
+            if (crossed >= 0).sum() < self.cfg.untangle_min_crossings:
+                if direction[a:b].any():
+                    direction[a:b], changed = 0.0, True
                 continue
             c = self.cloths[g]
             local = np.where(crossed >= 0, crossed - self.face_starts[g], -1)
             if g not in self.islands:
                 self.islands[g] = Islands(c.n_vertices, c.edges)
+            x = self.x.numpy() if x is None else x
             direction[a:b] = self.islands[g].directions(x[a:b], local, c.faces)
             changed = True
         if changed:
