@@ -420,15 +420,16 @@ def test_open_seams_slide_until_closed(tight_sleeves):
     # rand_UHIWZWT994 (a shirt with sleeves narrower than the forearm) ends sewing with a sleeve
     # seam still 8 cm open; under full body friction the stiff stitches drag one sleeve edge
     # round the arm while the other stays pinned, and the seam stays open (stitches_open). With
-    # the sewing friction kept until every seam is within max_stitch_gap, the panels slide and
+    # the sewing friction kept until every seam is within open_seam_gap, the panels slide and
     # the seam closes. (At 3 cm the push of the seams in each sweep closes it under full friction
     # too, so the rule is checked with that push off; and with the torso passing through the arms
     # while sewing, as when the rule was found: by default the seam closes to 9.4 mm, but 3 cm
     # chords then cross the forearm, 39 edges)
+    # (6 mm at 3 cm: over the 5 mm a success needs, which the protocol's 1 cm meets)
     r = tight_sleeves(sweep_contact=False, sewing_ignores=ARMS)
-    assert r.success and r.static and r.max_stitch_gap_cm < 0.7, r  # 6 mm at 3 cm
+    assert r.static and r.max_stitch_gap_cm < 0.7 and r.body_intersections <= CFG.max_body_intersections, r
     pinned = tight_sleeves(sweep_contact=False, sewing_ignores=ARMS, open_seam_friction=CFG.friction)
-    assert pinned.label == "stitches_open", pinned
+    assert pinned.label == "stitches_open" and pinned.max_stitch_gap_cm > CFG.open_seam_gap, pinned
 
 
 def test_seams_close_over_the_body_within_each_sweep(tight_sleeves):
@@ -539,6 +540,12 @@ def test_garmentcode_success_excuses_only_the_stricter_checks():
     tangled = classified(static=True, self_intersections=CFG.max_self_intersections + 1)
     assert not tangled.garmentcode_success and tangled.to_dict()["garmentcode_success"] is False
     assert classified(static=True).garmentcode_success
+    # success as a user sees it: seams under 5 mm, no cloth deeper inside the body than the thickness
+    assert classified(static=True, max_stitch_gap_cm=0.49).success
+    assert classified(static=True, max_stitch_gap_cm=0.6).label == "stitches_open"
+    inside = classified(static=True, max_penetration_cm=CFG.body_thickness + 0.1)
+    assert (inside.label, inside.success, inside.garmentcode_success) == ("cloth_inside_body", False, True)
+    assert classified(static=True, max_penetration_cm=CFG.body_thickness).success
 
 
 def test_unsimulatable_inputs_come_back_as_crashes(mean_all):

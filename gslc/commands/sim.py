@@ -60,6 +60,10 @@ def add_drape_arguments(p, *, device: bool = True, batch: bool = True) -> None:
     p.add_argument("--physical-gravity", action="store_true",
                    help="g = 981 cm/s² without GarmentCode's drag and 25 cm/s cap (default: GarmentCode's "
                         "dynamics, 9.81 cm/s², as its simulator runs them)")
+    p.add_argument("--untangle", action="store_true",
+                   help="move cloth that crossed itself back through every 5 frames (gslc.sim.untangle; off by "
+                        "default: on the H100 pass of 2026-12-21 it freed 3 self-crossed garments and lost 3 "
+                        "others, docs/simulation.md)")
 
 
 def drape_settings(args):
@@ -75,6 +79,8 @@ def drape_settings(args):
     config = sim.SimConfig().with_physical_gravity() if args.physical_gravity else sim.SimConfig()
     if args.pass_through_arms:
         config = replace(config, sewing_ignores=sim.ARMS)
+    if args.untangle:
+        config = replace(config, untangle_frames=5)
     return device, body, config
 
 

@@ -16,14 +16,16 @@ NAN = "nan"  # non-finite positions
 EXPLOSION = "explosion"  # the mesh tore apart (edges far beyond their rest length)
 STITCHES_OPEN = "stitches_open"  # sewn vertices still apart at the end (unmerged seams only)
 FELL_OFF = "fell_off"  # the garment slid down the body after sewing (e.g. a top caught at the feet)
+INSIDE_BODY = "cloth_inside_body"  # a vertex deeper inside the body than the thickness
 LABELS = (SUCCESS, STATIC_EQUILIBRIUM, BODY_INTERSECTION, SELF_INTERSECTION, CRASHES, TIMEOUT, NAN, EXPLOSION,
-          STITCHES_OPEN, FELL_OFF)
-# gslc's own checks, beyond GarmentCode's taxonomy: its simulator labels neither a seam left open
-# nor a garment that slid down the body (its 99.2 % counts such drapes as successes)
-STRICTER_THAN_GARMENTCODE = (STITCHES_OPEN, FELL_OFF)
+          STITCHES_OPEN, FELL_OFF, INSIDE_BODY)
+# gslc's own checks, beyond GarmentCode's taxonomy: its simulator labels neither a seam left open,
+# nor a garment that slid down the body, nor cloth deep inside the body with few crossing edges
+# (it counts crossing edges only); its 99.2 % counts such drapes as successes
+STRICTER_THAN_GARMENTCODE = (STITCHES_OPEN, FELL_OFF, INSIDE_BODY)
 # when several failures apply, `label` is the first of them in this order
 PRECEDENCE = (CRASHES, NAN, EXPLOSION, TIMEOUT, STITCHES_OPEN, FELL_OFF, STATIC_EQUILIBRIUM, BODY_INTERSECTION,
-              SELF_INTERSECTION)
+              INSIDE_BODY, SELF_INTERSECTION)
 
 
 @dataclass(frozen=True)
@@ -79,7 +81,7 @@ class SimConfig:
     late_frames: int = 600
     # untangling (gslc.sim.untangle): every untangle_frames frames of a garment, the islands its
     # self-crossing edges cut off move back through the cloth at untangle_speed; 0 frames: off
-    untangle_frames: int = 5
+    untangle_frames: int = 0
     untangle_speed: float = 30.0  # cm/s
     untangle_reach: float = 10.0  # cm a vertex may be moved by untangling in all
     # garments with fewer crossing edges are left alone: a few crossings at seams are harmless
@@ -96,7 +98,7 @@ class SimConfig:
     # rand_MU0ZJ4O99P 394 → 13, rand_HVXDJMW7HM 570 → 89, rand_GO7Z55HPQA 461 → 47)
     sewing_ignores: tuple[str, ...] = ()
     closing_friction: float = 0.1  # while the stitches close, so seams slide over shoulders
-    # after sewing, while a seam is still more than max_stitch_gap open: the stiff stitches then pull
+    # after sewing, while a seam is still more than open_seam_gap open: the stiff stitches then pull
     # the panels around the limb, and full friction pins the panel whose seam edge landed first
     # (a sleeve's front edge dragged 6 cm round the upper arm, its first rows stretched 5–7×, the
     # seam left 1.4 cm open: rand_JKUUHCLRR6 at 1 cm); full friction once every seam is closed.
@@ -120,7 +122,13 @@ class SimConfig:
     compress_compliance: float = 2.0e-7  # cloth buckles rather than resisting compression
     bend_compliance: float = 2.0e-5  # soft fabric (GarmentCode garment_edge_ke 1)
     stitch_tolerance: float = 0.5  # cm: a stitch counts as closed
-    max_stitch_gap: float = 1.0  # cm: a larger gap at the end is a failure
+    # success as a user sees it (issue 24): seams closed to under 5 mm at the end (GarmentCode does
+    # not check seams at all; 1 cm until 2026-12-21), no vertex deeper inside the body than
+    # body_thickness (GarmentCode counts crossing edges only: rand_7H81JMBPTP once ended with 3
+    # vertices 6.2 cm inside and a clean count)
+    max_stitch_gap: float = 0.5  # cm
+    # after sewing, a seam more open than this keeps the sewing friction (open_seam_friction)
+    open_seam_gap: float = 1.0  # cm
     explosion_strain: float = 3.0  # an edge longer than this × its rest length (and by > 1 cm) is torn ...
     explosion_edges: float = 0.002  # ... and more than this share of torn edges is an explosion
     max_time: float = 600.0  # s of wall-clock per run (GarmentCode max_sim_time)
@@ -196,6 +204,8 @@ def classify(r: DrapeResult, cfg: SimConfig, merged: bool) -> None:
         fails.append(FELL_OFF)
     if r.body_intersections > cfg.max_body_intersections:
         fails.append(BODY_INTERSECTION)
+    if r.max_penetration_cm > cfg.body_thickness:
+        fails.append(INSIDE_BODY)
     if r.self_intersections > cfg.max_self_intersections:
         fails.append(SELF_INTERSECTION)
     fails = [f for f in PRECEDENCE if f in fails]

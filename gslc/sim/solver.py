@@ -393,13 +393,13 @@ class BatchSolver:
                     ty[a:b] = self.x.numpy()[a:b, 1]
                     self.target_y.assign(ty)
                 self.h_closing[g], self.h_gravity[g] = 0, 1.0
-                self.h_friction[g] = cfg.friction if gap <= cfg.max_stitch_gap else cfg.open_seam_friction
+                self.h_friction[g] = cfg.friction if gap <= cfg.open_seam_gap else cfg.open_seam_friction
                 self.h_attach[g] = 1 if s.has_attachments else 0
                 return True
             return switched
         gravity_frames = frame - s.closing_frames
         changed = switched
-        if self.h_friction[g] != cfg.friction and gap <= cfg.max_stitch_gap:
+        if self.h_friction[g] != cfg.friction and gap <= cfg.open_seam_gap:
             self.h_friction[g], changed = cfg.friction, True  # every seam closed: full friction from now on
         if s.phase == "held":
             if frame >= cfg.attachment_frames or (still and gravity_frames >= 30):
