@@ -22,6 +22,7 @@ Commands differ only in the per-item function and how they print its outcome.
 """
 from __future__ import annotations
 
+import collections
 import contextlib
 import os
 import signal
@@ -214,13 +215,8 @@ _worker_fn: Callable[[Task], Outcome] | None = None  # set before the pool forks
 
 
 def _worker_init() -> None:
-    import multiprocessing
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops the pool
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops the workers
     signal.signal(signal.SIGTERM, _worker_terminated)
-    # Pool workers are daemonic, and daemonic processes may not start children; but an item may
-    # need one (readiness lowers self-crossing outlines in a child the triangulator may crash)
-    multiprocessing.current_process().daemon = False
     # one BLAS thread per worker: the workers are the parallelism, and OpenBLAS threads that
     # spin-wait beside another worker's cost CPU (lowering with --jobs 2 took 22 % more CPU)
     from threadpoolctl import threadpool_limits
@@ -270,8 +266,13 @@ def _guarded(fn: Callable[[Task], Outcome], task: Task) -> Outcome:
 def outcomes(tasks: Sequence[Task], fn: Callable[[Task], Outcome],
              jobs: int = 1) -> Iterator[tuple[int, Outcome, list[Diagnostic] | None]]:
     """(index, outcome, write errors) per task as they finish (in order with one job), each
-    successful outcome's files already written (see `_done`)."""
+    successful outcome's files already written (see `_done`).
+
+    With several jobs, forked worker processes take one item at a time. A worker that dies on an
+    item (a segfault in a native library, the kernel's OOM killer) fails that item alone with
+    GSL905 and is replaced: multiprocessing.Pool waited for such an item's result for ever."""
     import multiprocessing  # here, not at module level: 20-40 ms of start-up for every command
+    from multiprocessing.connection import wait
 
     global _worker_fn
     if jobs <= 1 or len(tasks) <= 1 or "fork" not in multiprocessing.get_all_start_methods():
@@ -279,20 +280,96 @@ def outcomes(tasks: Sequence[Task], fn: Callable[[Task], Outcome],
             yield (k, *_done(fn, t))
         return
     _worker_fn = fn
-    pool = multiprocessing.get_context("fork").Pool(min(jobs, len(tasks)), initializer=_worker_init)
+    context = multiprocessing.get_context("fork")
+    # largest inputs first: the run does not end waiting on one big garment started last
+    queue = collections.deque(sorted(range(len(tasks)), key=lambda k: -_size(tasks[k].item.src)))
+    workers = [_Worker(context) for _ in range(min(jobs, len(tasks)))]
     finished = False
     try:
-        # largest inputs first: the run does not end waiting on one big garment started last
-        order = sorted(range(len(tasks)), key=lambda k: -_size(tasks[k].item.src))
-        yield from pool.imap_unordered(_call, [(k, tasks[k]) for k in order], chunksize=1)
+        for w in workers:
+            w.take(queue, tasks)
+        while any(w.item is not None for w in workers):
+            busy = [w for w in workers if w.item is not None]
+            ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy]))
+            for n, w in enumerate(workers):
+                if w.item is None or not ready & {w.conn, w.process.sentinel}:
+                    continue
+                result = w.result()
+                if result is None:  # it died on its item: that item fails, a new worker goes on
+                    w.process.join()
+                    yield w.item, _died(tasks[w.item], w.process.exitcode), None
+                    w.close(stop=True)
+                    w = workers[n] = _Worker(context)
+                else:
+                    yield result
+                w.take(queue, tasks)
         finished = True
     finally:
-        if finished:
-            pool.close()
-        else:  # interrupted, or a write failed: stop the workers now (they clean up after themselves)
-            pool.terminate()
-        pool.join()
+        # interrupted, or a write failed: stop the workers now (they clean up after themselves)
+        for w in workers:
+            w.close(stop=not finished)
         _worker_fn = None
+
+
+class _Worker:
+    """One forked worker process and the pipe it takes items from and sends outcomes back on."""
+
+    def __init__(self, context):
+        self.conn, child = context.Pipe()
+        # not daemonic: an item may start a child (readiness lowers self-crossing outlines in a
+        # child process the triangulator may crash)
+        self.process = context.Process(target=_serve, args=(child,), daemon=False)
+        self.process.start()
+        child.close()
+        self.item: int | None = None
+
+    def take(self, queue: collections.deque, tasks: Sequence[Task]) -> None:
+        self.item = queue.popleft() if queue else None
+        if self.item is not None:
+            self.conn.send((self.item, tasks[self.item]))
+
+    def result(self):
+        """The outcome it sent for its item, or None when it died without sending one."""
+        try:
+            return self.conn.recv() if self.conn.poll() else None
+        except (EOFError, OSError):
+            return None
+
+    def close(self, stop: bool) -> None:
+        if stop:
+            self.process.terminate()
+        else:
+            try:
+                self.conn.send(None)
+            except OSError:
+                pass
+        self.process.join()
+        self.conn.close()
+
+
+def _serve(conn) -> None:
+    _worker_init()
+    while True:
+        try:
+            message = conn.recv()
+        except EOFError:
+            return
+        if message is None:
+            return
+        conn.send(_call(message))
+
+
+def _died(task: Task, exitcode: int | None) -> Outcome:
+    if exitcode is not None and exitcode < 0:
+        try:
+            how = f"signal {-exitcode}, {signal.Signals(-exitcode).name}"
+        except ValueError:
+            how = f"signal {-exitcode}"
+    else:
+        how = f"exit status {exitcode}"
+    return Outcome(False, diagnostics=[_diag(
+        "GSL905", f"internal error: the worker process died on this input ({how})", task.item.src,
+        help="this is a bug in gslc or a library it uses; please report it with the input file")])
 
 
 def _size(path: Path) -> int:

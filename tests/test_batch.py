@@ -137,6 +137,28 @@ def test_a_failing_item_function_is_one_coded_failure(tmp_path):
         assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["0.txt", "1.txt", "3.txt"]
 
 
+@pytest.mark.parametrize("death", ["segfault", "exit"])
+def test_a_worker_that_dies_fails_its_item_alone(tmp_path, death):
+    """A worker process killed on one item (a native crash, the OOM killer) fails that item with
+    GSL905 and the batch goes on in a new worker; multiprocessing.Pool hung on it for ever."""
+    items = [batch.Item(tmp_path / f"{k}.txt", Path(f"{k}.txt")) for k in range(6)]
+    tasks = batch.plan(items, str(tmp_path / "out"), lambda rel: (rel,))
+
+    def upper(task):
+        if task.item.src.name == "3.txt":
+            if death == "segfault":
+                os.kill(os.getpid(), signal.SIGSEGV)
+            os._exit(3)
+        return batch.Outcome(True, {task.targets[0]: task.item.src.name.upper().encode()})
+
+    summary = batch.run(tasks, upper, jobs=2)
+    assert (summary.inputs, summary.written, summary.failed) == (6, 5, 1)
+    path, first = summary.failures[0]
+    assert path.name == "3.txt" and first.startswith("GSL905: internal error: the worker process died")
+    assert ("SIGSEGV" if death == "segfault" else "exit status 3") in first
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["0.txt", "1.txt", "2.txt", "4.txt", "5.txt"]
+
+
 def test_a_write_set_that_fails_leaves_none_of_its_files(tmp_path):
     first, blocked = tmp_path / "set" / "a.obj", tmp_path / "set" / "b.npz"
     blocked.mkdir(parents=True)  # a folder where the set's last file belongs: its rename fails
