@@ -3,6 +3,7 @@ collisions and output-over-input refused before anything is written, atomic writ
 SIGTERM cleanup and resume, --jobs, and counts that add up."""
 from __future__ import annotations
 
+import faulthandler
 import json
 import os
 import shutil
@@ -147,6 +148,7 @@ def test_a_worker_that_dies_fails_its_item_alone(tmp_path, death):
     def upper(task):
         if task.item.src.name == "3.txt":
             if death == "segfault":
+                faulthandler.disable()  # pytest's traceback dump of the crash would only be noise
                 os.kill(os.getpid(), signal.SIGSEGV)
             os._exit(3)
         return batch.Outcome(True, {task.targets[0]: task.item.src.name.upper().encode()})

@@ -762,7 +762,7 @@ def test_island_below_a_sheet_moves_back_up_through_it():
                 crossed[k] = f
                 break
     assert (crossed >= 0).sum() > 5
-    direction = Islands(len(x), edges).directions(x, crossed, faces)
+    direction = Islands(len(x), edges, cloth.panel).directions(x, crossed, faces)
     moving = np.abs(direction).sum(axis=1) > 0
     # the fin's part below the sheet moves straight up, and the sheet gives way straight down
     # where the fin's crossing edges cross it; nothing else moves

@@ -452,7 +452,7 @@ class BatchSolver:
             c = self.cloths[g]
             local = np.where(crossed >= 0, crossed - self.face_starts[g], -1)
             if g not in self.islands:
-                self.islands[g] = Islands(c.n_vertices, c.edges)
+                self.islands[g] = Islands(c.n_vertices, c.edges, c.panel)
             x = self.x.numpy() if x is None else x
             direction[a:b] = self.islands[g].directions(x[a:b], local, c.faces)
             changed = True

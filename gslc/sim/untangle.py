@@ -32,8 +32,9 @@ class Islands:
     (rand_CASSSLSLV3 at 3 cm: 122 crossing edges, no island across the whole garment; panel by
     panel, pieces of 5–28 vertices cut off panels of 186–896)."""
 
-    def __init__(self, n_vertices: int, edges: np.ndarray):
+    def __init__(self, n_vertices: int, edges: np.ndarray, panel: np.ndarray):
         pairs = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+        self.panel = np.asarray(panel)
         self.n, self.n_edges, self.edges = n_vertices, len(edges), np.asarray(edges, dtype=np.int64)
         # both directions of every pair, sorted by their first vertex (a CSR adjacency), and the
         # pair each entry came from: a cut drops entries without sorting again
@@ -62,6 +63,10 @@ class Islands:
         × their number)."""
         direction = np.zeros((self.n, 3), dtype=np.float32)
         cut = crossed_face >= 0
+        # a panel folded through itself is left alone: moving the piece and the layer, both of one
+        # fold, apart tore a sleeve folded by the stiff stitches (rand_L3B8Q4G92H: an explosion
+        # on the H100, a success without untangling)
+        cut[cut] = self.panel[faces[crossed_face[cut], 0]] != self.panel[self.edges[cut, 0]]
         if not cut.any():
             return direction
         part = self._components(~cut[self.pair])
