@@ -223,6 +223,12 @@ def compact_text(text: str) -> str:
         parts = text.split('"')
         parts[::2] = ["".join(p.split()) for p in parts[::2]]  # (str.split() splits at what isspace() is)
         return '"'.join(parts) + "\n"
+    return compact_by_characters(text)
+
+
+def compact_by_characters(text: str) -> str:
+    """compact_text character by character, escapes and all (its definition, and its way with
+    text that has escapes)."""
     out, in_str, esc = [], False, False
     for ch in text:
         if in_str:

@@ -10,7 +10,7 @@ from hypothesis import given, settings, strategies as st
 
 from gslc import geometry
 from gslc.codec.fidelity import TOKEN_RE, count_tokens
-from gslc.document import _curve_samples, compact_text, print_gsl
+from gslc.document import _curve_samples, compact_by_characters, compact_text, print_gsl
 from gslc.ir import Line
 from gslc.testing import garments
 from gslc.testing.hostile import hostile_documents
@@ -18,26 +18,6 @@ from gslc.testing.hostile import hostile_documents
 # characters that make or break the fast paths: quotes, backslashes, digits, dots, signs,
 # punctuation, ASCII and Unicode whitespace, a non-ASCII digit, letters
 TRICKY = st.text(st.sampled_from('"""\\0123456789..-{}[]:, \n\t\u00a0\u2003\x1c\u0663\u00e9ae'), max_size=80)
-
-
-def compact_by_characters(text: str) -> str:
-    """compact_text as defined: every whitespace character outside strings dropped."""
-    out, in_str, esc = [], False, False
-    for ch in text:
-        if in_str:
-            out.append(ch)
-            if esc:
-                esc = False
-            elif ch == "\\":
-                esc = True
-            elif ch == '"':
-                in_str = False
-        elif ch == '"':
-            in_str = True
-            out.append(ch)
-        elif not ch.isspace():
-            out.append(ch)
-    return "".join(out) + "\n"
 
 
 @given(st.one_of(TRICKY, hostile_documents(2)))
