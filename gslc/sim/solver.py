@@ -151,6 +151,7 @@ class BatchSolver:
         self.edges = _wp(edges.astype(np.int32), wp.vec2i, d)
         self.edge_starts = np.concatenate([[0], np.cumsum([len(c.edges) for c in cloths])])
         self.edge_face = wp.zeros(len(edges), dtype=int, device=d)  # kernels.self_crossings
+        self.wanted = wp.zeros(n, dtype=int, device=d)  # the garments self_crossings looks at
         self.untangle_dir = wp.zeros(len(x), dtype=wp.vec3, device=d)  # gslc.sim.untangle
         self.untangling = wp.zeros(len(x), dtype=int, device=d)
         self.reach_left = wp.full(len(x), cfg.untangle_reach, dtype=float, device=d)
@@ -430,8 +431,9 @@ class BatchSolver:
         self.refit(garments)
         wanted = np.zeros(len(self.cloths), np.int32)
         wanted[list(garments)] = 1
+        self.wanted.assign(wanted)
         wp.launch(K.self_crossings, self.edges.shape[0],
-                  [self.edges, self.x, self.vgar, _wp(wanted, int, self.device), self.cloth_ids, self.face_start,
+                  [self.edges, self.x, self.vgar, self.wanted, self.cloth_ids, self.face_start,
                    self.tri, self.partner_offsets, self.partners, self.edge_face], device=self.device)
         return self.edge_face.numpy()
 

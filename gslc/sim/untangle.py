@@ -33,18 +33,16 @@ class Islands:
     panel, pieces of 5–28 vertices cut off panels of 186–896)."""
 
     def __init__(self, n_vertices: int, edges: np.ndarray, panel: np.ndarray):
-        pairs = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-        self.panel = np.asarray(panel)
-        self.n, self.n_edges, self.edges = n_vertices, len(edges), np.asarray(edges, dtype=np.int64)
-        # both directions of every pair, sorted by their first vertex (a CSR adjacency), and the
-        # pair each entry came from: a cut drops entries without sorting again
-        src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        self.n, self.edges = n_vertices, np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+        self.panel = np.asarray(panel, dtype=np.int64)
+        self.panel_size = np.bincount(self.panel)
+        # both directions of every edge, sorted by their first vertex (a CSR adjacency), and the
+        # edge each entry came from: a cut drops entries without sorting again
+        src = np.concatenate([self.edges[:, 0], self.edges[:, 1]])
         order = np.argsort(src, kind="stable")
         self.src = src[order]
-        self.dst = np.concatenate([pairs[:, 1], pairs[:, 0]])[order].astype(np.int32)
-        self.pair = np.concatenate([np.arange(len(pairs))] * 2)[order]
-        self.whole = self._components(np.ones(len(self.src), dtype=bool))
-        self.whole_size = np.bincount(self.whole)
+        self.dst = np.concatenate([self.edges[:, 1], self.edges[:, 0]])[order].astype(np.int32)
+        self.pair = np.concatenate([np.arange(len(self.edges))] * 2)[order]
 
     def _components(self, kept: np.ndarray) -> np.ndarray:
         indptr = np.zeros(self.n + 1, dtype=np.int32)
@@ -71,12 +69,12 @@ class Islands:
             return direction
         part = self._components(~cut[self.pair])
         sizes = np.bincount(part)
-        surface_of = np.zeros(len(sizes), dtype=np.int64)
-        surface_of[part] = self.whole
+        panel_of = np.zeros(len(sizes), dtype=np.int64)
+        panel_of[part] = self.panel
         # the main part of each panel: its largest piece after the cut
         by_size = np.argsort(-sizes, kind="stable")
-        _, first = np.unique(surface_of[by_size], return_index=True)
-        island = sizes <= max_share * self.whole_size[surface_of]
+        _, first = np.unique(panel_of[by_size], return_index=True)
+        island = sizes <= max_share * self.panel_size[panel_of]
         island[by_size[first]] = False
         if not island.any():
             return direction
