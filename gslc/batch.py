@@ -227,7 +227,7 @@ def _worker_init() -> None:
 
 
 def _worker_terminated(signum, frame) -> None:
-    """A worker stopped by the pool (the run was interrupted or failed): what its write set
+    """A worker stopped by the runner (the run was interrupted or failed): what its write set
     left is removed, and it ends without a traceback."""
     remove_pending()
     os._exit(128 + signum)
@@ -296,9 +296,8 @@ def outcomes(tasks: Sequence[Task], fn: Callable[[Task], Outcome],
                     continue
                 result = w.result()
                 if result is None:  # it died on its item: that item fails, a new worker goes on
-                    w.process.join()
-                    yield w.item, _died(tasks[w.item], w.process.exitcode), None
                     w.close(stop=True)
+                    yield w.item, _died(tasks[w.item], w.process.exitcode), None
                     w = workers[n] = _Worker(context)
                 else:
                     yield result

@@ -62,8 +62,8 @@ def add_drape_arguments(p, *, device: bool = True, batch: bool = True) -> None:
                         "dynamics, 9.81 cm/s², as its simulator runs them)")
     p.add_argument("--untangle", action="store_true",
                    help="move cloth that crossed itself back through every 5 frames (gslc.sim.untangle; off by "
-                        "default: on the H100 pass of 2026-12-21 it freed 3 self-crossed garments and lost 3 "
-                        "others, docs/simulation.md)")
+                        "default until a protocol pass of the shared garments with it is made: docs/simulation.md, "
+                        "Untangling)")
 
 
 def drape_settings(args):

@@ -482,7 +482,7 @@ class BatchSolver:
         bh = body_hits.numpy()
         sh = np.bincount(self.vgar_np[self.edges_np[crossed, 0]], minlength=n)
         out = []
-        for g in range(n) if garments is None else garments:
+        for g in measured:
             c = self.cloths[g]
             a, b = self.starts[g], self.starts[g + 1]
             xg = x[a:b]

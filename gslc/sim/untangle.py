@@ -85,7 +85,7 @@ class Islands:
         total = np.zeros((len(sizes), 3))
         count = np.zeros(len(sizes))
         into = np.zeros((len(u), 3))
-        on_boundary = np.zeros(len(u), dtype=bool)
+        edge_island = np.full(len(u), -1)  # the island whose boundary each crossing edge is on
         for inside, outside in ((v, u), (u, v)):
             piece = part[inside]
             boundary = (part[outside] != piece) & island[piece]
@@ -94,7 +94,7 @@ class Islands:
             np.add.at(total, piece[boundary], way[boundary])
             np.add.at(count, piece[boundary], 1)
             into[boundary] = way[boundary]
-            on_boundary |= boundary
+            edge_island[boundary] = piece[boundary]
         length = np.linalg.norm(total, axis=1)
         moves = island & (count > 0) & (length >= min_agreement * np.maximum(count, 1))
         back = np.zeros_like(total)
@@ -104,7 +104,7 @@ class Islands:
         # the crossed layer gives way the other way where the island's boundary crosses it (the
         # two surfaces share the correction, as in contour minimization): moving the island
         # alone, the cloth it hangs from pulled it back and it ran out of reach first
-        sides = on_boundary & moves[part[np.where(island[part[v]], v, u)]]
+        sides = (edge_island >= 0) & moves[edge_island]
         if sides.any():
             give = np.zeros((self.n, 3))
             np.add.at(give, f[sides].reshape(-1), np.repeat(into[sides], 3, axis=0))
