@@ -3,7 +3,17 @@ a temporary GarmentCodeData-style tree of --garments folders, built with a local
 tokenizer (GSL + stats + token counts). Prints garments/s per core for --jobs 1 and 2, the peak
 RSS of the building process and of its workers, and where one garment's time goes.
 
-    python bench/dataset.py [--garments 5000] [--jobs 1,2]    (--jobs '': the per-step table only)
+    python bench/dataset.py [--garments 5000] [--jobs 1,2] [--tokenizer-style qwen2|single-word]
+    (--jobs '': the per-step table only)
+
+The tokenizer is trained here (no downloads) but built like the paper's model's: Qwen2/Qwen3's
+tokenizer.json is an NFC normalizer, a regex Split (tokens.QWEN2_PATTERN, "isolated") and a byte-level
+BPE over each piece, so a GSL document is ~6,000 short pre-tokens (every digit its own), most of
+them repeats the BPE word cache answers. The vocabulary asked for is Qwen's size; trained on GSL
+alone it stops where no merge is left (a few hundred tokens: its pieces are short), which is what
+a real vocabulary does to these pieces too (a digit, a punctuation run, a word). `single-word`
+is the tokenizer this benchmark used before (byte-level without the regex: the whole document
+one BPE word, all merges and no cache), kept as a comparison row: no real VLM tokenizer works so.
 """
 from __future__ import annotations
 
@@ -31,17 +41,31 @@ def replicate(dest: Path, n: int) -> None:
             os.link(spec.parent / "design_params.yaml", folder / "design_params.yaml")
 
 
-def train_tokenizer(path: Path) -> None:
-    from tokenizers import Tokenizer, decoders, models, pre_tokenizers, trainers
+QWEN2_VOCAB = 151_643  # its BPE vocabulary, special tokens aside
+TOKENIZER_STYLES = ("qwen2", "single-word")
+
+
+def train_tokenizer(path: Path, style: str = "qwen2") -> None:
+    """A BPE tokenizer trained on every 8th shared garment's canonical GSL, saved as tokenizer.json."""
+    from tokenizers import Regex, Tokenizer, decoders, models, normalizers, pre_tokenizers, processors, trainers
 
     from gslc.codec.garmentcode import encode, read_spec
+    from gslc.dataset.tokens import QWEN2_PATTERN
     from gslc.document import print_gsl
 
     texts = [print_gsl(encode(read_spec(p)[0])[0]) for p in spec_paths()[::8]]
     tk = Tokenizer(models.BPE())
-    tk.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False, use_regex=False)
+    byte_level = pre_tokenizers.ByteLevel(add_prefix_space=False, use_regex=False)
+    if style == "qwen2":
+        tk.normalizer = normalizers.NFC()
+        tk.pre_tokenizer = pre_tokenizers.Sequence([pre_tokenizers.Split(Regex(QWEN2_PATTERN), behavior="isolated"),
+                                                    byte_level])
+        tk.post_processor = processors.ByteLevel(trim_offsets=False)
+    else:
+        tk.pre_tokenizer = byte_level
     tk.decoder = decoders.ByteLevel()
-    tk.train_from_iterator(texts, trainers.BpeTrainer(vocab_size=2048, show_progress=False,
+    tk.train_from_iterator(texts, trainers.BpeTrainer(vocab_size=QWEN2_VOCAB if style == "qwen2" else 2048,
+                                                      show_progress=False,
                                                       initial_alphabet=pre_tokenizers.ByteLevel.alphabet()))
     tk.save(str(path))
 
@@ -52,12 +76,12 @@ def stages(tokenizer: Path, repeats: int = 3) -> list[tuple[str, float]]:
     CPU time kept (other processes' load shows in wall time, much less in CPU time)."""
     from gslc.codec.fidelity import count_tokens
     from gslc.codec.garmentcode import encode, read_spec
-    from gslc.dataset.garment import DEFAULT_PASSES, garment_labels, side_files, topology_key, tokenizer as load
+    from gslc.dataset.garment import DEFAULT_PASSES, garment_labels, side_files, token_counter, topology_key
     from gslc.document import compact_text, print_gsl
     from gslc.passes import run_analysis
 
     paths = spec_paths()
-    tk = load(str(tokenizer))
+    count = token_counter(str(tokenizer)).count
     state: dict = {}
 
     def step(fn):
@@ -74,7 +98,7 @@ def stages(tokenizer: Path, repeats: int = 3) -> list[tuple[str, float]]:
         ("topology key", step(lambda i, p: topology_key(state["g"][i]))),
         ("lexical token count", step(lambda i, p: count_tokens(state["text"][i]))),
         ("compact layout (compact_text)", step(lambda i, p: state.setdefault("compact", {}).__setitem__(i, compact_text(state["text"][i])))),
-        ("BPE token counts (both layouts)", step(lambda i, p: [tk.encode_batch_fast([state[k][i]]) for k in ("text", "compact")])),
+        ("BPE token counts (both layouts)", step(lambda i, p: [count(state[k][i]) for k in ("text", "compact")])),
     ]
     out = []
     for name, fn in steps:
@@ -91,6 +115,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--garments", type=int, default=5000)
     ap.add_argument("--jobs", default="1,2", help="comma-separated --jobs values to measure ('' for none: the steps only)")
+    ap.add_argument("--tokenizer-style", choices=TOKENIZER_STYLES, default="qwen2",
+                    help="qwen2: Qwen's regex pre-tokenizer (the default); single-word: the document one BPE word")
     args = ap.parse_args()
     if not SHARED.is_dir():
         sys.exit(f"no {SHARED}")
@@ -98,8 +124,12 @@ def main():
     with tempfile.TemporaryDirectory(prefix="gslc-dataset-bench-") as tmp:
         tmp = Path(tmp)
         replicate(tmp / "src", args.garments)
-        train_tokenizer(tmp / "tokenizer.json")
-        print(f"{args.garments} garment folders (the 164 shared ones replicated), BPE tokenizer (2048)")
+        train_tokenizer(tmp / "tokenizer.json", args.tokenizer_style)
+        from tokenizers import Tokenizer
+
+        vocab = Tokenizer.from_file(str(tmp / "tokenizer.json")).get_vocab_size()
+        print(f"{args.garments} garment folders (the 164 shared ones replicated), "
+              f"{args.tokenizer_style} BPE tokenizer ({vocab} tokens)")
         print(f"{'jobs':>4} {'seconds':>8} {'garments/s':>11} {'per core':>9} {'per CPU-s':>10} "
               f"{'parent RSS MB':>14} {'worker RSS MB':>14} {'load avg':>9}")
         for jobs in [int(j) for j in args.jobs.split(",") if j]:

@@ -25,6 +25,7 @@ from conftest import ROOT, sampled_spec_paths  # noqa: E402
 from gslc.cli import main  # noqa: E402
 from gslc.codec.garmentcode import encode, garment_to_spec, spec_to_garment  # noqa: E402
 from gslc.dataset import PROMPT, RowOptions, build, compute, split_of, topology_key  # noqa: E402
+from gslc.dataset.tokens import TokenCounter  # noqa: E402
 from gslc.document import compact_text, print_gsl  # noqa: E402
 from gslc.parse import parse  # noqa: E402
 
@@ -212,10 +213,15 @@ def test_same_name_in_two_folders_is_two_rows(small_tree, tmp_path):
 
 @pytest.fixture(scope="module")
 def bpe(shared_build, tmp_path_factory):
-    from tokenizers import Tokenizer, decoders, models, pre_tokenizers, trainers
+    """A Qwen-style tokenizer (NFC, Qwen2's split, byte-level BPE) trained here on shared rows."""
+    from tokenizers import Regex, Tokenizer, decoders, models, normalizers, pre_tokenizers, trainers
+
+    from gslc.dataset.tokens import QWEN2_PATTERN
 
     tk = Tokenizer(models.BPE())
-    tk.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False, use_regex=False)
+    tk.normalizer = normalizers.NFC()
+    tk.pre_tokenizer = pre_tokenizers.Sequence([pre_tokenizers.Split(Regex(QWEN2_PATTERN), behavior="isolated"),
+                                                pre_tokenizers.ByteLevel(add_prefix_space=False, use_regex=False)])
     tk.decoder = decoders.ByteLevel()
     trainer = trainers.BpeTrainer(vocab_size=400, show_progress=False, initial_alphabet=pre_tokenizers.ByteLevel.alphabet())
     tk.train_from_iterator([r["gsl"] for r in rows_of(shared_build[0])[::20]], trainer)
@@ -290,6 +296,7 @@ def test_rejects_are_rows_with_codes(bad_tree, bpe, tmp_path, capsys):
     for r in rows:  # token counts: the tokenizer's, canonical and compact
         assert r["tokens_canonical"] == len(tk.encode(r["gsl"]).ids)
         assert r["tokens_compact"] == len(tk.encode(compact_text(r["gsl"])).ids)
+    assert TokenCounter(str(bpe[1])).fast  # (so these rows were counted without encode)
     s, _ = compute(out)
     assert s.tokens == "tokenizer" and s.tokens_max == max(r["tokens_canonical"] for r in rows)
     assert main(["dataset", "build", str(bad_tree), "-o", str(tmp_path / "strict"), "--strict", "-q"]) == 1

@@ -1,15 +1,19 @@
 """The fast paths of the dataset builder's per-garment steps (issue 25) give what their plain
 definitions give: compact_text's quote splitting = its character loop, count_tokens' string
-methods = TOKEN_RE.findall, print_gsl's batched curve samples = geometry.samples per edge."""
+methods = TOKEN_RE.findall, print_gsl's batched curve samples = geometry.samples per edge, and
+TokenCounter's piece counts = len(tokenizer.encode(text).ids) (tokenizers trained here)."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from gslc import geometry
 from gslc.codec.fidelity import TOKEN_RE, count_tokens
+from gslc.dataset.tokens import GPT2_PATTERN, QWEN2_PATTERN, TokenCounter, ascii_regex
 from gslc.document import _curve_samples, compact_by_characters, compact_text, print_gsl
 from gslc.ir import Line
 from gslc.testing import garments
@@ -52,3 +56,96 @@ def test_printed_samples_are_geometry_samples_and_counts_hold_for_any_label(g, l
             assert ed["samples"] == (np.round(expected, 2) + 0.0).tolist()
     assert compact_text(text) == compact_by_characters(text) == print_gsl(g, compact=True)
     assert count_tokens(text) == len(TOKEN_RE.findall(text))
+
+
+EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples").glob("*.gsl.json"))
+LLAMA3_PATTERN = QWEN2_PATTERN.replace(r"|\p{N}|", r"|\p{N}{1,3}|")
+
+
+def _tokenizer(path: Path, pre: str, normalizer: str | None = "NFC", post: str | None = None,
+               added: tuple[str, ...] = ()) -> Path:
+    """A BPE tokenizer trained on the examples' GSL: `pre` a Split regex before byte-level
+    (or "gpt2": ByteLevel's own regex, "single-word": byte-level alone, "whitespace")."""
+    from tokenizers import Regex, Tokenizer, decoders, models, normalizers, pre_tokenizers, processors, trainers
+
+    tk = Tokenizer(models.BPE())
+    if normalizer == "NFC":
+        tk.normalizer = normalizers.NFC()
+    elif normalizer == "lowercase":
+        tk.normalizer = normalizers.Lowercase()
+    byte_level = pre_tokenizers.ByteLevel(add_prefix_space=False, use_regex=False)
+    tk.pre_tokenizer = {"gpt2": pre_tokenizers.ByteLevel(add_prefix_space=False, use_regex=True),
+                        "single-word": byte_level, "whitespace": pre_tokenizers.Whitespace()}.get(pre) or \
+        pre_tokenizers.Sequence([pre_tokenizers.Split(Regex(pre), behavior="isolated"), byte_level])
+    tk.decoder = decoders.ByteLevel()
+    tk.train_from_iterator([f.read_text() for f in EXAMPLES], trainers.BpeTrainer(
+        vocab_size=1000, show_progress=False, initial_alphabet=pre_tokenizers.ByteLevel.alphabet(),
+        special_tokens=["<s>", "</s>"]))
+    if post == "template":
+        tk.post_processor = processors.TemplateProcessing(single="<s> $A </s>", special_tokens=[("<s>", 0), ("</s>", 1)])
+    elif post == "byte-level":
+        tk.post_processor = processors.ByteLevel(trim_offsets=False)
+    tk.add_tokens(list(added))
+    tk.save(str(path))
+    return path
+
+
+# the tokenizers a fast count is for (Qwen2/3's, GPT-2's, Llama 3's splits; special tokens added
+# by a template; added tokens that occur in GSL) and some it is not for
+FAST = {"qwen2": dict(pre=QWEN2_PATTERN, post="byte-level"), "gpt2": dict(pre="gpt2", normalizer=None, added=('"name"',)),
+        "llama3": dict(pre=LLAMA3_PATTERN, post="template", added=("<|im_start|>",))}
+SLOW = {"single-word": dict(pre="single-word"), "lowercase": dict(pre=QWEN2_PATTERN, normalizer="lowercase"),
+        "whitespace": dict(pre="whitespace"), "lookbehind": dict(pre=r"(?<=\d+)\.|[^.]+|\.")}
+
+
+@pytest.fixture(scope="module")
+def counters(tmp_path_factory):
+    from tokenizers import Tokenizer
+
+    folder = tmp_path_factory.mktemp("tokenizers")
+    out = {}
+    for name, kw in {**FAST, **SLOW}.items():
+        path = _tokenizer(folder / f"{name}.json", **kw)
+        out[name] = TokenCounter(str(path)), Tokenizer.from_file(str(path))
+    return out
+
+
+def test_token_counter_is_fast_for_regex_byte_level_tokenizers_only(counters):
+    assert {name: c.fast for name, (c, _) in counters.items()} == {**dict.fromkeys(FAST, True), **dict.fromkeys(SLOW, False)}
+    for name, (c, tk) in counters.items():  # the examples: their canonical and compact layouts
+        for f in EXAMPLES:
+            for text in (f.read_text(), compact_text(f.read_text())):
+                assert c.count(text) == len(tk.encode(text).ids), name
+                # counted without encode where the tokenizer allows (gpt2's added token is in the text)
+                assert (c.fast and c._fast_count(text) is not None) == (name in ("qwen2", "llama3")), name
+
+
+@settings(max_examples=60)
+@given(st.one_of(TRICKY, hostile_documents(2), st.text(max_size=60),
+                 st.lists(st.sampled_from(["'s", "'S", "  ", "\n", " \n", "_x", "<|im_start|>", '"name"', "ab", "9", "é"]),
+                          max_size=30).map("".join)))
+def test_token_counter_counts_what_encode_counts(counters, text):
+    for name, (c, tk) in counters.items():
+        assert c.count(text) == len(tk.encode(text).ids), (name, text)
+
+
+@settings(max_examples=20)
+@given(garments(), st.sampled_from(("left side", "Can't 12", "<|im_start|>", "ünï", None)))
+def test_token_counter_counts_printed_garments(counters, g, label):
+    from dataclasses import replace
+
+    if label is not None:
+        g = replace(g, panels=tuple(replace(p, label=label) for p in g.panels))
+    text = print_gsl(g)
+    for name, (c, tk) in counters.items():
+        for t in (text, compact_text(text)):
+            assert c.count(t) == len(tk.encode(t).ids), name
+
+
+def test_ascii_regex_keeps_the_known_constructs_and_refuses_the_rest():
+    assert ascii_regex(QWEN2_PATTERN).pattern == (r"(?i:'s|'t|'re|'ve|'m|'ll|'d)|[^\r\nA-Za-z0-9]?[A-Za-z]+|[0-9]"
+                                                 r"| ?[^\sA-Za-z0-9]+[\r\n]*|\s*[\r\n]+|\s+(?!\S)|\s+")
+    assert ascii_regex(GPT2_PATTERN) is not None and ascii_regex(LLAMA3_PATTERN) is not None
+    for pattern in (r"\p{Lu}+", r"^\s+", r"\s+$", r"(a)|b", r"[[:alpha:]]+", r"\h+", r"[a-z&&[^aeiou]]", r"(?<name>a)",
+                    r"\u00e9", "\\"):
+        assert ascii_regex(pattern) is None, pattern

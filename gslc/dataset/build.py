@@ -225,9 +225,9 @@ def build(sources: Sequence[str], out: str | Path, options: RowOptions = RowOpti
     summary.computed = len(todo)
     fn = partial(build_row, options)
     if options.tokenizer is not None:
-        from .garment import tokenizer
+        from .garment import token_counter
 
-        tokenizer(options.tokenizer)  # loaded before a pool forks: workers share it
+        token_counter(options.tokenizer)  # loaded before a pool forks: workers share it
     bar = batch.Progress(len(todo), "dataset", progress, unit=" garments", failures="rejects")
     pending: dict[int, list[tuple[batch.Task, batch.Outcome]]] = {k: [] for k in todo_shards}
     rejected = 0

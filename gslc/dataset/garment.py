@@ -21,6 +21,7 @@ from ..codec.garmentcode import encode, read_spec
 from ..diagnostics import Diagnostic, has_errors, make
 from ..document import compact_text, print_gsl
 from ..ir import Garment
+from .tokens import TokenCounter
 
 SPEC_SUFFIX = "_specification.json"
 SPLITS = ("train", "validation", "test")
@@ -183,16 +184,14 @@ def side_files(folder: Path, name: str) -> dict[str, str | None]:
 
 # --- the row -----------------------------------------------------------------------------------
 
-_tokenizers: dict[str, object] = {}  # path → tokenizers.Tokenizer, loaded once per process
+_token_counters: dict[str, TokenCounter] = {}  # tokenizer.json path → its counter, loaded once per process
 
 
-def tokenizer(path: str):
-    tk = _tokenizers.get(path)
-    if tk is None:
-        from tokenizers import Tokenizer
-
-        tk = _tokenizers[path] = Tokenizer.from_file(path)
-    return tk
+def token_counter(path: str) -> TokenCounter:
+    tc = _token_counters.get(path)
+    if tc is None:
+        tc = _token_counters[path] = TokenCounter(path)
+    return tc
 
 
 def build_row(options: RowOptions, task: batch.Task) -> batch.Outcome:
@@ -232,10 +231,6 @@ def build_row(options: RowOptions, task: batch.Task) -> batch.Outcome:
         warnings=sorted({d.code for d in diags}),
     )
     if options.tokenizer is not None:
-        tk = tokenizer(options.tokenizer)
-        # encode_batch_fast (tokenizers >= 0.20) skips the offsets: a third less time than encode.
-        # One text a call: a batch of two goes to Rayon's threads, whose waiting cost 20-40 % more
-        # CPU than the encoding (the process pool is the parallelism; see batch._worker_init)
-        encode_fast = getattr(tk, "encode_batch_fast", tk.encode_batch)
-        row["tokens_canonical"], row["tokens_compact"] = (len(encode_fast([t])[0]) for t in (text, compact_text(text)))
+        count = token_counter(options.tokenizer).count
+        row["tokens_canonical"], row["tokens_compact"] = count(text), count(compact_text(text))
     return batch.Outcome(True, diagnostics=diags, result=row)
