@@ -61,34 +61,61 @@ EOF
       --body device/data/mean_all.obj --segmentation device/data/ggg_body_segmentation.json "$@"
     ;;
   pass)
-    # One call, everything under $OUT (at most 8 files come back, 16 MiB each): the 164 at the
-    # protocol in batches of 82 (refilled); with SECOND (SimConfig overrides) all of them again with
-    # those, to compare two settings in one call; with VARIANT (SimConfig overrides, e.g.
-    # VARIANT=untangle_frames=5) the pass's failures again with them; then one garment at a time on
-    # every third of the 164 (name order) for the latency median, for what is left of the call's
-    # 10 minutes. pass.log holds the machine, the commit and every step's output; the failing
-    # garments' draped meshes come back as failures.tar.xz.* (cat them; bench/render_failures.py
-    # draws them).
+    # One call, everything under $OUT (at most 8 files come back, 16 MiB each), in stages chosen by
+    # the environment (each stage's seconds: 0 skips it):
+    #   BATCHED_S (400)   the 164 at the protocol in batches of 82 (refilled), SimConfig overrides SET
+    #                     applied (e.g. SET=untangle_frames=5); the failing garments' draped meshes come
+    #                     back as failures.tar.xz.* (cat them; bench/render_failures.py draws them), and
+    #                     the report stays in /tmp/gslc-pass/ for a later call's VARIANTS
+    #   SECOND            overrides for all 164 again (second.json), to compare two settings in one call
+    #   VARIANTS          ';'-separated override sets, each run on the failures of the last batched
+    #                     report (variant_K.json; VARIANT_S seconds each)
+    #   PROFILE_S (0)     bench/sim_profile.py: where one garment's frame goes
+    #   RENDER_S (0)      bench/render.py on the GPU's EGL (carry .gl and device/rwhl)
+    #   SEQUENTIAL_S (120) one garment at a time on every third of the 164 (name order), latency median
+    # pass.log holds the machine, the commit and every stage's output.
     : "${OUT:?set OUT}"
-    "$0" install
+    [ -d /tmp/site/warp ] || "$0" install
+    mkdir -p /tmp/gslc-pass
     LOG="$OUT/pass.log"
-    { nvidia-smi -L; echo "commit $(cat device/whl/COMMIT)"; date -u; } > "$LOG"
-    timeout "${BATCHED_S:-400}" "$0" bench --device cuda --resolution 1 --mode batched --batch 82 \
-      --json "$OUT/batched.json" --save-failures /tmp/failures >> "$LOG" 2>&1 || echo "batched: exit $?" >> "$LOG"
-    tar cf - -C /tmp failures 2>/dev/null | xz -6 -T0 | split -b 15M -d - "$OUT/failures.tar.xz." || true
-    if [ -n "${SECOND:-}" ]; then  # all 164 again with SimConfig overrides, e.g. SECOND=untangle_frames=0
+    { nvidia-smi -L; echo "commit $(cat device/whl/COMMIT)"; echo "SET=${SET:-} SECOND=${SECOND:-} VARIANTS=${VARIANTS:-}"; date -u; } > "$LOG"
+    if [ "${BATCHED_S:-400}" != 0 ]; then
+      timeout "${BATCHED_S:-400}" "$0" bench --device cuda --resolution 1 --mode batched --batch 82 ${SET:+--set $SET} \
+        --json "$OUT/batched.json" --save-failures /tmp/failures >> "$LOG" 2>&1 || echo "batched: exit $?" >> "$LOG"
+      cp "$OUT/batched.json" /tmp/gslc-pass/batched.json || true
+      tar cf - -C /tmp failures 2>/dev/null | xz -6 -T0 | split -b 15M -d - "$OUT/failures.tar.xz." || true
+    fi
+    if [ -n "${SECOND:-}" ]; then
       timeout "${SECOND_S:-300}" "$0" bench --device cuda --resolution 1 --mode batched --batch 82 \
         --set $SECOND --json "$OUT/second.json" >> "$LOG" 2>&1 || echo "second: exit $?" >> "$LOG"
     fi
-    if [ -n "${VARIANT:-}" ]; then
+    k=0
+    IFS=';' read -ra variants <<< "${VARIANTS:-}"
+    for variant in "${variants[@]}"; do
+      k=$((k + 1))
+      echo "variant $k: $variant" >> "$LOG"
       timeout "${VARIANT_S:-120}" "$0" bench --device cuda --resolution 1 --mode batched --batch 82 \
-        --failures-of "$OUT/batched.json" --set $VARIANT --json "$OUT/variant.json" >> "$LOG" 2>&1 \
-        || echo "variant: exit $?" >> "$LOG"
+        --failures-of /tmp/gslc-pass/batched.json --set $variant --json "$OUT/variant_$k.json" >> "$LOG" 2>&1 \
+        || echo "variant $k: exit $?" >> "$LOG"
+    done
+    if [ "${PROFILE_S:-0}" != 0 ]; then
+      PYTHONPATH=/tmp/site:. timeout "$PROFILE_S" python3 bench/sim_profile.py --device cuda --garments device/garments \
+        --body device/data/mean_all.obj --segmentation device/data/ggg_body_segmentation.json >> "$LOG" 2>&1 \
+        || echo "profile: exit $?" >> "$LOG"
     fi
-    timeout "${SEQUENTIAL_S:-120}" "$0" bench --device cuda --resolution 1 --mode sequential \
-      --only $(ls device/garments | sed 's/.gsl.json$//' | awk 'NR % 3 == 1') \
-      --json "$OUT/sequential.json" >> "$LOG" 2>&1 || echo "sequential: exit $?" >> "$LOG"
-    grep -A3 "^| garments" "$LOG" || tail -n 20 "$LOG"
+    if [ "${RENDER_S:-0}" != 0 ]; then
+      for f in .gl/*.deb; do dpkg -x "$f" /; done; ldconfig
+      python3 -m pip install -q --no-index --no-deps --no-compile --target /tmp/site device/rwhl/*.whl
+      PYTHONPATH=/tmp/site:. __EGL_VENDOR_LIBRARY_FILENAMES=/usr/local/nvidia/share/glvnd/egl_vendor.d/10_nvidia.json \
+        timeout "$RENDER_S" python3 bench/render.py --body device/data/mean_all.obj >> "$LOG" 2>&1 \
+        || echo "render: exit $?" >> "$LOG"
+    fi
+    if [ "${SEQUENTIAL_S:-120}" != 0 ]; then
+      timeout "${SEQUENTIAL_S:-120}" "$0" bench --device cuda --resolution 1 --mode sequential ${SET:+--set $SET} \
+        --only $(ls device/garments | sed 's/.gsl.json$//' | awk 'NR % 3 == 1') \
+        --json "$OUT/sequential.json" >> "$LOG" 2>&1 || echo "sequential: exit $?" >> "$LOG"
+    fi
+    grep -A3 "^| garments\|^| part\|^| size" "$LOG" || tail -n 20 "$LOG"
     ;;
   edit)
     shift
