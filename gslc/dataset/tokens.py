@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import json
 import re
-from collections import Counter
 from functools import lru_cache
 
 # the characters a fast count accepts: on them \s is [ \n] and . is [^\n] in both regex engines
@@ -52,16 +51,14 @@ class TokenCounter:
         self._encode = getattr(self.tokenizer, "encode_batch_fast", self.tokenizer.encode_batch)
         self._pieces = _pieces_regex(json.loads(self.tokenizer.to_str()))
         self._special = self.tokenizer.num_special_tokens_to_add(False)
-        added = [t.content for t in self.tokenizer.get_added_tokens_decoder().values()]
-        self._added = re.compile("|".join(map(re.escape, added))) if added else None
-        self._piece_counts: dict[str, int] = {}  # piece → its BPE token count
+        # encode splits a text at its added tokens first (Qwen's <|im_start|>, ...): such a text is encode's
+        self._added = tuple(t.content for t in self.tokenizer.get_added_tokens_decoder().values())
         if self._pieces is not None:
             from tokenizers import pre_tokenizers
 
             ascii_chars = "".join(map(chr, range(0x20, 0x7f))) + "\n"
             (mapped, _), = pre_tokenizers.ByteLevel(add_prefix_space=False, use_regex=False).pre_tokenize_str(ascii_chars)
-            self._byte_level = str.maketrans(ascii_chars, mapped)
-            self._bpe = self.tokenizer.model
+            self._piece_counts = _PieceCounts(self.tokenizer.model, str.maketrans(ascii_chars, mapped))
             probes = [(n, p) for p in _PROBES if (n := self._fast_count(p)) is not None]
             if not probes or any(n != len(self._encode([p])[0]) for n, p in probes):
                 self._pieces = None
@@ -76,23 +73,28 @@ class TokenCounter:
         return len(self._encode([text])[0]) if n is None else n
 
     def _fast_count(self, text: str) -> int | None:
-        if _OUTSIDE_ALPHABET.search(text) or (self._added is not None and self._added.search(text)):
+        if _OUTSIDE_ALPHABET.search(text) or any(map(text.__contains__, self._added)):
             return None
-        pieces = Counter(self._pieces.findall(text))
-        if "" in pieces:  # a pattern matching nothing somewhere: encode's split decides what that means
-            return None
-        counts, total, covered = self._piece_counts, self._special, 0
-        if len(counts) > _MAX_CACHED_PIECES:
-            counts.clear()
-        for piece, n in pieces.items():
-            c = counts.get(piece)
-            if c is None:
-                c = counts[piece] = len(self._bpe.tokenize(piece.translate(self._byte_level)))
-            total += n * c
-            covered += n * len(piece)
+        pieces = self._pieces.findall(text)
         # characters between the pieces (a pattern that does not cover the text; encode's
-        # "isolated" split keeps them as pieces of their own): encode counts it
-        return total if covered == len(text) else None
+        # "isolated" split keeps them as pieces of their own) or an empty piece: encode counts it
+        if len("".join(pieces)) != len(text) or "" in pieces:
+            return None
+        if len(self._piece_counts) > _MAX_CACHED_PIECES:
+            self._piece_counts.clear()
+        return self._special + sum(map(self._piece_counts.__getitem__, pieces))
+
+
+class _PieceCounts(dict):
+    """piece → the number of tokens the BPE model makes of its byte-level form, asked once."""
+
+    def __init__(self, bpe, byte_level: dict):
+        super().__init__()
+        self._bpe, self._byte_level = bpe, byte_level
+
+    def __missing__(self, piece: str) -> int:
+        n = self[piece] = len(self._bpe.tokenize(piece.translate(self._byte_level)))
+        return n
 
 
 def _pieces_regex(config: dict) -> re.Pattern | None:
