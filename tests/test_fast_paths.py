@@ -1,8 +1,7 @@
 """The fast paths of the dataset builder's per-garment steps (issue 25) give what their plain
 definitions give: compact_text's quote splitting = its character loop, count_tokens' string
 methods = TOKEN_RE.findall, print_gsl's batched curve samples = geometry.samples per edge, and
-TokenCounter's piece counts = len(tokenizer.encode(text).ids) (tokenizers trained here), and
-load_spec's orjson = json.loads with int_literal."""
+TokenCounter's piece counts = len(tokenizer.encode(text).ids) (tokenizers trained here)."""
 from __future__ import annotations
 
 import json
@@ -13,12 +12,10 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from gslc import geometry
-from gslc.codec import garmentcode
 from gslc.codec.fidelity import TOKEN_RE, count_tokens
 from gslc.dataset.tokens import GPT2_PATTERN, QWEN2_PATTERN, TokenCounter, ascii_regex
 from gslc.document import _curve_samples, compact_by_characters, compact_text, print_gsl
 from gslc.ir import Line
-from gslc.parse import int_literal
 from gslc.testing import garments
 from gslc.testing.hostile import hostile_documents
 
@@ -153,38 +150,3 @@ def test_ascii_regex_keeps_the_known_constructs_and_refuses_the_rest():
                     r"\u00e9", "\\"):
         assert ascii_regex(pattern) is None, pattern
 
-
-# JSON number literals of every shape, big integers (past int64 and past the double range),
-# and the texts orjson refuses where json reads them (NaN, Infinity, lone surrogates)
-NUMBER = st.one_of(st.integers(), st.floats(allow_nan=False).map(repr), st.integers(-400, 400).map(lambda e: f"1e{e}"),
-                   st.from_regex(r"-?(0|[1-9][0-9]{0,25})(\.[0-9]{1,25})?([eE][+-]?[0-9]{1,3})?", fullmatch=True),
-                   st.sampled_from(["NaN", "Infinity", "-Infinity", '"\\ud800"', '"\\udfff\\ud800"', "1e999",
-                                    "9223372036854775808", "-9223372036854775809", "18446744073709551616"]))
-JSON = st.recursive(st.one_of(NUMBER.map(str), st.text(max_size=8).map(json.dumps), st.sampled_from(["true", "null"])),
-                    lambda inner: st.one_of(st.lists(inner, max_size=4).map(lambda xs: "[" + ", ".join(xs) + "]"),
-                                            st.dictionaries(st.sampled_from(["a", "b", "\u00e9"]), inner, max_size=3).map(
-                                                lambda d: "{" + ", ".join(f"{json.dumps(k)}: {v}" for k, v in d.items()) + "}")),
-                    max_leaves=12)
-
-
-@pytest.mark.skipif(garmentcode.orjson is None, reason="orjson (gslc[dataset]) is not installed: json alone reads")
-@settings(max_examples=300)
-@given(st.one_of(JSON.map(str.encode), JSON.map(lambda t: t.encode("utf-16")), st.binary(max_size=40)))
-def test_load_spec_reads_what_json_reads(data):
-    try:
-        expected = repr(json.loads(data, parse_int=int_literal))
-    except (ValueError, RecursionError):
-        expected = None
-    spec, diags = garmentcode.load_spec(data)
-    assert (repr(spec) if not diags else None) == expected
-
-
-@pytest.mark.parametrize("depth", [100, 499, 990, 1020, 1100])
-def test_load_spec_nesting_is_what_json_allows(depth):
-    data = b'{"a": ' * depth + b"[1]" + b"}" * depth
-    try:
-        expected = repr(json.loads(data, parse_int=int_literal))
-    except RecursionError:
-        expected = None
-    spec, diags = garmentcode.load_spec(data)
-    assert (repr(spec) if not diags else None) == expected

@@ -8,17 +8,11 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from dataclasses import replace
 from functools import lru_cache
 from typing import Any
 
 import numpy as np
-
-try:
-    import orjson  # (gslc[dataset]'s: a spec read in half the time; json alone reads the same values)
-except ImportError:
-    orjson = None
 
 from .. import geometry
 from ..diagnostics import Diagnostic, has_errors, make
@@ -335,27 +329,12 @@ def _stitch_ends(st, k: int) -> tuple[list[tuple[str, int]], bool]:
     return ends, len(st) == 3 and st[2] == "right_wrong"
 
 
-_DIGITS_AS_ZERO = bytes.maketrans(b"123456789", b"000000000")
-_LONG_DIGIT_RUN = b"0" * 19  # 18 digits are within int64
-
-
 def load_spec(data: bytes | str) -> tuple[Any, list[Diagnostic]]:
     """The JSON value of a specification's text, or None with the diagnostic why: too large
     (GSL009), not JSON or nested too deeply for json (GSL701). Integers beyond the double
     range read as ±inf, which the encoder reports (GSL706)."""
     if len(data) > MAX_DOCUMENT_BYTES:
         return None, [too_large(len(data))]
-    # orjson reads what json reads, to the bit, except integers past 64 bits (as floats: bytes
-    # with no run of 19 digits have none) and nesting json's recursion limit refuses (what json
-    # can reach less the caller's stack; orjson's is 1024): no deeper than its number of opening
-    # brackets. What orjson refuses (NaN, lone surrogates, UTF-16, 1e999, any error) json reads
-    # or says why, as before.
-    if (orjson is not None and type(data) is bytes and _LONG_DIGIT_RUN not in data.translate(_DIGITS_AS_ZERO)
-            and data.count(b"[") + data.count(b"{") < sys.getrecursionlimit() // 2):
-        try:
-            return orjson.loads(data), []
-        except orjson.JSONDecodeError:
-            pass
     try:
         return json.loads(data, parse_int=int_literal), []
     except (ValueError, RecursionError) as e:  # (UnicodeDecodeError is a ValueError)
