@@ -85,8 +85,9 @@ def garment_axis(g: Garment) -> np.ndarray | None:
     return c[[0, 2]]
 
 
-def stitch_refs_ok(g: Garment, s: Stitch) -> bool:
-    index = g.panel_index()
+def stitch_refs_ok(g: Garment, s: Stitch, index: dict[str, int] | None = None) -> bool:
+    """Both ends name an existing panel's existing edge (`index`: g.panel_index(), if at hand)."""
+    index = g.panel_index() if index is None else index
     return all(r.panel in index and 0 <= r.edge < len(g.panels[index[r.panel]].edges) for r in (s.a, s.b))
 
 

@@ -20,7 +20,7 @@ def components(g: Garment) -> list[list[int]]:
         return i
 
     for s in g.stitches:
-        if stitch_refs_ok(g, s):
+        if stitch_refs_ok(g, s, index):
             a, b = find(index[s.a.panel]), find(index[s.b.panel])
             root[max(a, b)] = min(a, b)
     groups: dict[int, list[int]] = {}
@@ -34,7 +34,8 @@ def run(g: Garment) -> tuple[Garment, list[Diagnostic]]:
         return g, [make("GSL507", "the garment has no panels", ("panels",))]
     if len(g.panels) == 1:
         return g, []
-    stitched = {r.panel for s in g.stitches if stitch_refs_ok(g, s) for r in (s.a, s.b)}
+    index = g.panel_index()
+    stitched = {r.panel for s in g.stitches if stitch_refs_ok(g, s, index) for r in (s.a, s.b)}
     diags = [make("GSL502", f"{panel_name(g, i)} has no stitches", ("panels", i))
              for i, p in enumerate(g.panels) if p.name not in stitched]
     parts = [c for c in components(g) if any(g.panels[i].name in stitched for i in c)]

@@ -21,6 +21,8 @@ def control_offset(uv) -> float:
 
 def edge_diagnostics(g: Garment, i: int, e: int) -> list[Diagnostic]:
     edge = g.panels[i].edges[e]
+    if not isinstance(edge, (Quadratic, Cubic, Arc)):  # no parameters (a line): nothing to check
+        return []
     who, path = edge_name(g, i, e), ("panels", i, "edges", e, "params")
     if not all(abs(x) < HUGE for x in edge_params(edge)):
         return [make("GSL410", f"{who}: a curve parameter is NaN, infinite or astronomically large", path)]
