@@ -147,6 +147,6 @@ def test_ascii_regex_keeps_the_known_constructs_and_refuses_the_rest():
                                                  r"| ?[^\sA-Za-z0-9]+[\r\n]*|\s*[\r\n]+|\s+(?!\S)|\s+")
     assert ascii_regex(GPT2_PATTERN) is not None and ascii_regex(LLAMA3_PATTERN) is not None
     for pattern in (r"\p{Lu}+", r"^\s+", r"\s+$", r"(a)|b", r"[[:alpha:]]+", r"\h+", r"[a-z&&[^aeiou]]", r"(?<name>a)",
-                    r"\u00e9", "\\"):
+                    r"\u00e9", "\\", r"\p{N}{1,3}+"):
         assert ascii_regex(pattern) is None, pattern
 

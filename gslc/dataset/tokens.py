@@ -103,7 +103,7 @@ def _pieces_regex(config: dict) -> re.Pattern | None:
     if config.get("truncation") is not None or config.get("padding") is not None:
         return None
     model = config.get("model") or {}
-    if model.get("type") != "BPE" or model.get("dropout") not in (None, 0, 0.0):
+    if model.get("type") != "BPE" or model.get("dropout") is not None:  # (dropout: no count is its count)
         return None
     normalizer = config.get("normalizer")
     steps = [] if normalizer is None else normalizer.get("normalizers", [normalizer]) \
@@ -132,8 +132,8 @@ def ascii_regex(pattern: str) -> re.Pattern | None:
     printable ASCII and newlines, or None where it uses a construct not known to: \\p{L} and
     \\p{N} become [A-Za-z] and [0-9], \\s \\S \\d \\D \\w \\W \\r \\n \\t and escaped punctuation
     are kept, as are non-capturing, case-insensitive and lookaround groups; anchors, other
-    escapes and groups, POSIX classes and capturing groups (findall would return their text) are
-    refused."""
+    escapes and groups, nested and POSIX classes, an interval's `+` and capturing groups (findall
+    would return their text) are refused."""
     out, i, depth = [], 0, 0  # depth: inside a character class
     while i < len(pattern):
         c = pattern[i]
@@ -175,7 +175,7 @@ def ascii_regex(pattern: str) -> re.Pattern | None:
             out.append(group)
             i += len(group)
             continue
-        if c in "^$":
+        if c in "^$" or pattern.startswith("}+", i):  # (a{1,3}+: possessive in Python, (a{1,3})+ in Oniguruma)
             return None
         out.append(c)
         i += 1
