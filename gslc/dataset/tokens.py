@@ -1,9 +1,10 @@
 """A dataset row's token counts: len(tokenizer.encode(text).ids) of a Hugging Face tokenizer.json,
 for the canonical and the compact layout of every garment.
 
-The tokenizers library's encode costs ~7-10 ms for one 11 KB GSL document under a Qwen-style
-tokenizer (NFC, a regex split into ~6,000 pieces — every digit its own —, byte-level BPE of each):
-the pieces' alignment bookkeeping, not the merges, is the time, and a row counts two texts. For
+The tokenizers library (0.23) takes 5-7 ms to encode one 11 KB GSL document under a Qwen-style
+tokenizer (NFC, a regex split into ~6,000 pieces — every digit its own —, byte-level BPE of each),
+a third of it the NFC normalizer's alignment bookkeeping and most of the rest per-piece work, not
+merges (the same text as one BPE word takes ~2.7 ms); and a row counts two texts. For
 the tokenizers most VLMs use (a regex `Split` or GPT-2's byte-level regex, then byte-level BPE) a
 text of printable ASCII and newlines — any document gslc prints, unless a name needs more — is
 counted here instead, exactly: NFC/NFD/NFKC/NFKD leave ASCII unchanged; the split regex, whose
@@ -103,7 +104,7 @@ def _pieces_regex(config: dict) -> re.Pattern | None:
     if config.get("truncation") is not None or config.get("padding") is not None:
         return None
     model = config.get("model") or {}
-    if model.get("type") != "BPE" or model.get("dropout") is not None:  # (dropout: no count is its count)
+    if model.get("type") != "BPE" or model.get("dropout") is not None:  # (dropout: a count varies call to call)
         return None
     normalizer = config.get("normalizer")
     steps = [] if normalizer is None else normalizer.get("normalizers", [normalizer]) \
