@@ -43,6 +43,7 @@ def replicate(dest: Path, n: int) -> None:
 
 QWEN2_VOCAB = 151_643  # its BPE vocabulary, special tokens aside
 TOKENIZER_STYLES = ("qwen2", "single-word")
+ENCODE_ROW = "the same counts by tokenizers' encode"
 
 
 def train_tokenizer(path: Path, style: str = "qwen2") -> None:
@@ -73,7 +74,9 @@ def train_tokenizer(path: Path, style: str = "qwen2") -> None:
 def stages(tokenizer: Path, repeats: int = 3) -> list[tuple[str, float]]:
     """CPU milliseconds per garment of each step of a row (build_row's calls, in its order), over
     the 164 shared specs in this process: each step over all of them `repeats` times, the least
-    CPU time kept (other processes' load shows in wall time, much less in CPU time)."""
+    CPU time kept (other processes' load shows in wall time, much less in CPU time). The last
+    row, not a step of build_row, is what the tokenizer's own encode takes for the same counts
+    (what a tokenizer the fast count does not cover costs)."""
     from gslc.codec.fidelity import count_tokens
     from gslc.codec.garmentcode import encode, read_spec
     from gslc.dataset.garment import DEFAULT_PASSES, garment_labels, side_files, token_counter, topology_key
@@ -81,7 +84,8 @@ def stages(tokenizer: Path, repeats: int = 3) -> list[tuple[str, float]]:
     from gslc.passes import run_analysis
 
     paths = spec_paths()
-    count = token_counter(str(tokenizer)).count
+    counter = token_counter(str(tokenizer))
+    count, encode_fast = counter.count, counter.tokenizer.encode_batch_fast
     state: dict = {}
 
     def step(fn):
@@ -98,7 +102,9 @@ def stages(tokenizer: Path, repeats: int = 3) -> list[tuple[str, float]]:
         ("topology key", step(lambda i, p: topology_key(state["g"][i]))),
         ("lexical token count", step(lambda i, p: count_tokens(state["text"][i]))),
         ("compact layout (compact_text)", step(lambda i, p: state.setdefault("compact", {}).__setitem__(i, compact_text(state["text"][i])))),
-        ("BPE token counts (both layouts)", step(lambda i, p: [count(state[k][i]) for k in ("text", "compact")])),
+        (f"BPE token counts (both layouts){'' if counter.fast else ', by encode'}",
+         step(lambda i, p: [count(state[k][i]) for k in ("text", "compact")])),
+        (ENCODE_ROW, step(lambda i, p: [len(encode_fast([state[k][i]])[0]) for k in ("text", "compact")])),
     ]
     out = []
     for name, fn in steps:
@@ -154,8 +160,10 @@ def main():
         steps = stages(tokenizer)
     print("\none garment, in this process (CPU ms, least of 3 runs over the 164 shared specs):")
     for name, ms in steps:
-        print(f"  {name:34} {ms:7.2f}")
-    print(f"  {'total':34} {sum(ms for _, ms in steps):7.2f}")
+        if name != ENCODE_ROW:
+            print(f"  {name:40} {ms:7.2f}")
+    print(f"  {'total':40} {sum(ms for name, ms in steps if name != ENCODE_ROW):7.2f}")
+    print(f"  ({ENCODE_ROW:38} {dict(steps)[ENCODE_ROW]:7.2f})")
 
 
 if __name__ == "__main__":
