@@ -479,6 +479,26 @@ def test_batch_matches_single_garments(mean_all, skirt_and_shirt):
         assert batched.max_stitch_gap_cm < 0.5
 
 
+def test_grouped_colours_drape_as_one_launch_per_colour(mean_all, skirt_and_shirt, monkeypatch):
+    # the last colours of each block run as one launch (a thread per group of constraints that
+    # share vertices, in colour order): fewer launches, the same arithmetic in the same order
+    from gslc.sim import solver as S
+
+    skirt, shirt = skirt_and_shirt
+    cloths = [build_cloth(lowered(m), CFG.attachment_labels) for m in (SKIRT, SHIRT)]
+    grouped = S.BatchSolver(cloths, mean_all, CFG, "cpu").sweep_plan
+    monkeypatch.setattr(S, "MAX_GROUP", 0)  # no group is that small: a launch per colour
+    per_colour = S.BatchSolver(cloths, mean_all, CFG, "cpu").sweep_plan
+    n_colours = max(c.n_colours for c in cloths)
+    assert sum(map(len, per_colour)) == n_colours
+    assert sum(map(len, grouped)) <= n_colours - 2  # the shirt's stitch colours meet at corners
+    ungrouped = drape_many([lowered(SKIRT), lowered(SHIRT)], mean_all, CFG, "cpu", ["skirt", "shirt"],
+                           max_frames=FRAMES)
+    for a, b in zip((skirt, shirt), ungrouped):
+        assert (a.label, a.frames) == (b.label, b.frames)
+        np.testing.assert_array_equal(a.vertices, b.vertices)
+
+
 def test_layer_friction_rises_at_late_frames(mean_all):
     from gslc.sim.solver import BatchSolver
 
@@ -773,6 +793,30 @@ def test_island_below_a_sheet_moves_back_up_through_it():
     np.testing.assert_allclose(direction[below], np.tile([0.0, 1.0, 0.0], (below.sum(), 1)), atol=1e-6)
     np.testing.assert_allclose(direction[crossed_by_fin], np.tile([0.0, -1.0, 0.0], (crossed_by_fin.sum(), 1)),
                                atol=1e-6)
+
+
+def test_untangling_never_moves_cloth_into_the_body():
+    # one untangling step: a vertex 0.35 cm above its body plane sent 0.1 cm down would end within
+    # the body's thickness (0.3): it stops untangling for good and stays; one sent up moves; one
+    # with no body plane near moves down
+    import warp as wp
+
+    from gslc.sim import kernels as K
+
+    x0 = np.array([[0.0, 0.35, 0.0], [1.0, 0.35, 0.0], [2.0, 0.35, 0.0]])
+    x, x_prev = (wp.array(x0, dtype=wp.vec3, device="cpu") for _ in range(2))
+    direction = wp.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0]], dtype=wp.vec3, device="cpu")
+    untangling = wp.array([1, 1, 1], dtype=int, device="cpu")
+    reach = wp.array([10.0, 10.0, 10.0], dtype=float, device="cpu")
+    near = wp.array([1, 1, 0], dtype=int, device="cpu")
+    plane_p = wp.zeros(3, dtype=wp.vec3, device="cpu")
+    plane_n = wp.array([[0.0, 1.0, 0.0]] * 3, dtype=wp.vec3, device="cpu")
+    wp.launch(K.untangle_step, 3, [x, x_prev, direction, untangling, reach, 0.1, near, plane_p, plane_n, 0.3],
+              device="cpu")
+    np.testing.assert_allclose(x.numpy()[:, 1], [0.35, 0.45, 0.25], atol=1e-6)
+    np.testing.assert_allclose(x_prev.numpy()[:, 1], [0.35, 0.45, 0.25], atol=1e-6)  # a shift: no velocity
+    assert untangling.numpy().tolist() == [0, 1, 1]
+    np.testing.assert_allclose(reach.numpy(), [0.0, 9.9, 9.9], atol=1e-6)
 
 
 @pytest.mark.parametrize("frames, reach, freed", [(0, 10.0, False), (5, 10.0, True), (5, 1.0, False)])

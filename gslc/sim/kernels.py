@@ -39,20 +39,18 @@ def at_most(v: wp.vec3, max_length: float):
     return v
 
 
-@wp.kernel
-def solve_distance(start: int, ij: wp.array[wp.vec2i], rest: wp.array[float], kind: wp.array[int],
-                   lam: wp.array[float], x: wp.array[wp.vec3], inv_mass: wp.array[float], vgar: wp.array[int],
-                   active: wp.array[int], closing: wp.array[int], stretch_compliance: float,
-                   compress_compliance: float, bend_compliance: float, stitch_compliance: float,
-                   via: wp.array[wp.vec3], via_on: wp.array[int], max_step: float, dt: float):
-    """XPBD distance constraints of one colour (no two share a vertex). While a garment's
-    stitches close, a stitch (or an edge stretched beyond twice its rest length: the seam triangles
-    of a welded mesh) moves its pair by at most `max_step` cm per projection, so seams close at a
-    bounded speed. Once closed, nothing is capped: a capped stitch would lose every sweep to the
+@wp.func
+def project_distance(k: int, ij: wp.array[wp.vec2i], rest: wp.array[float], kind: wp.array[int],
+                     lam: wp.array[float], x: wp.array[wp.vec3], inv_mass: wp.array[float], vgar: wp.array[int],
+                     active: wp.array[int], closing: wp.array[int], stretch_compliance: float,
+                     compress_compliance: float, bend_compliance: float, stitch_compliance: float,
+                     via: wp.array[wp.vec3], via_on: wp.array[int], max_step: float, dt: float):
+    """XPBD distance constraint k. While a garment's stitches close, a stitch (or an edge stretched
+    beyond twice its rest length: the seam triangles of a welded mesh) moves its pair by at most
+    `max_step` cm per projection, so seams close at a bounded speed. Once closed, nothing is capped: a capped stitch would lose every sweep to the
     uncapped fabric constraints and let a heavy skirt slide off its waistband. A stitch whose
     midpoint lies inside the body (`via_on`, from stitch_vias) sends both vertices to `via`, the
     surface point above that midpoint, instead of straight at each other through the body."""
-    k = start + wp.tid()
     i = ij[k][0]
     j = ij[k][1]
     g = vgar[i]
@@ -95,6 +93,32 @@ def solve_distance(start: int, ij: wp.array[wp.vec2i], rest: wp.array[float], ki
     n = d / length
     x[i] = x[i] + n * (wi * dl)
     x[j] = x[j] - n * (wj * dl)
+
+
+@wp.kernel
+def solve_distance(start: int, ij: wp.array[wp.vec2i], rest: wp.array[float], kind: wp.array[int],
+                   lam: wp.array[float], x: wp.array[wp.vec3], inv_mass: wp.array[float], vgar: wp.array[int],
+                   active: wp.array[int], closing: wp.array[int], stretch_compliance: float,
+                   compress_compliance: float, bend_compliance: float, stitch_compliance: float,
+                   via: wp.array[wp.vec3], via_on: wp.array[int], max_step: float, dt: float):
+    """The constraints of one colour (no two share a vertex), a thread each."""
+    project_distance(start + wp.tid(), ij, rest, kind, lam, x, inv_mass, vgar, active, closing, stretch_compliance,
+                     compress_compliance, bend_compliance, stitch_compliance, via, via_on, max_step, dt)
+
+
+@wp.kernel
+def solve_groups(group_start: wp.array[int], order: wp.array[int], ij: wp.array[wp.vec2i], rest: wp.array[float],
+                 kind: wp.array[int], lam: wp.array[float], x: wp.array[wp.vec3], inv_mass: wp.array[float],
+                 vgar: wp.array[int], active: wp.array[int], closing: wp.array[int], stretch_compliance: float,
+                 compress_compliance: float, bend_compliance: float, stitch_compliance: float,
+                 via: wp.array[wp.vec3], via_on: wp.array[int], max_step: float, dt: float):
+    """Several colours in one launch (solver.launch_plan): a thread per group of their constraints
+    that share vertices, each group's constraints one after another in colour order. Groups share
+    no vertex, so this is what a launch per colour computes, with fewer launches."""
+    t = wp.tid()
+    for q in range(group_start[t], group_start[t + 1]):
+        project_distance(order[q], ij, rest, kind, lam, x, inv_mass, vgar, active, closing, stretch_compliance,
+                         compress_compliance, bend_compliance, stitch_compliance, via, via_on, max_step, dt)
 
 
 @wp.kernel
@@ -550,15 +574,25 @@ def zero_stats(stats: wp.array2d[float]):
 
 @wp.kernel
 def untangle_step(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], direction: wp.array[wp.vec3],
-                  untangling: wp.array[int], reach_left: wp.array[float], step: float):
+                  untangling: wp.array[int], reach_left: wp.array[float], step: float, near: wp.array[int],
+                  plane_p: wp.array[wp.vec3], plane_n: wp.array[wp.vec3], thickness: float):
     """Move island vertices `step` along their untangling direction, position and previous
     position alike: a shift, no velocity (gslc.sim.untangle). A vertex moves at most its
     `reach_left` in all: a piece that stays cut off (held by a seam, say) would otherwise be
-    dragged on at the untangling speed for ever and tear its seams (metres apart, on the GPU)."""
+    dragged on at the untangling speed for ever and tear its seams (metres apart, on the GPU).
+    Nor does it move into the body: a vertex whose step would end within `thickness` of its body
+    plane (body_planes) stops untangling for good (its reach spent). Without that, sleeve pieces moved back through the layer
+    they crossed went on into the arm and tore their seams open 2–8 cm (H200, 2026-12-21:
+    rand_L3B8Q4G92H, rand_32U5CXUHGK, rand_U1I21PGPP4 with cloth 4–7 cm inside the arm)."""
     i = wp.tid()
     if untangling[i] == 0:
         return
     s = wp.min(step, reach_left[i])
+    if near[i] != 0 and wp.dot(x[i] + direction[i] * s - plane_p[i], plane_n[i]) < thickness:
+        reach_left[i] = 0.0
+        untangling[i] = 0
+        direction[i] = wp.vec3(0.0)
+        return
     x[i] = x[i] + direction[i] * s
     x_prev[i] = x_prev[i] + direction[i] * s
     reach_left[i] = reach_left[i] - s

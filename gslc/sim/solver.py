@@ -66,6 +66,38 @@ class Carried:
     arrays: dict
 
 
+# The last colours of a block (the fabric's, the stitches') run in one launch when their
+# constraints split into groups of at most MAX_GROUP that share vertices (kernels.solve_groups, a
+# thread a group): the last fabric colours hold a few dozen constraints at the mesh's busiest
+# vertices and the stitch colours after the first only the corners where three or four panels
+# meet, while a frame on the GPU is launch-bound (~5 µs a launch whatever its size; a 12.7k-vertex
+# garment's frame is 1,506 launches: bench/sim_profile.py)
+MAX_GROUP = 4
+
+
+def grouped_tail(ij: np.ndarray, offsets, lo: int, hi: int, max_group: int = MAX_GROUP):
+    """(first, group_start, order): colours lo..first-1 launch one by one, colours first..hi-1
+    together as groups (CSR: group_start over `order`, constraint indices, each group's in colour
+    order); first == hi when fewer than two colours group."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    first, labels = hi, None
+    for cand in range(hi - 1, lo - 1, -1):
+        sub = ij[offsets[cand]:offsets[hi]]
+        vertices, ends = np.unique(sub.reshape(-1), return_inverse=True)
+        ends = ends.reshape(-1, 2)
+        graph = csr_matrix((np.ones(len(sub)), (ends[:, 0], ends[:, 1])), shape=(len(vertices), len(vertices)))
+        group = connected_components(graph, directed=False)[1][ends[:, 0]]
+        if np.bincount(group).max() > max_group:
+            break
+        first, labels = cand, group
+    if hi - first < 2:
+        return hi, None, None
+    order = offsets[first] + np.argsort(labels, kind="stable")  # stable: a group's constraints in index (colour) order
+    return first, np.concatenate([[0], np.cumsum(np.bincount(labels))]), order
+
+
 def _wp(a, dtype, device):
     return wp.array(np.ascontiguousarray(a), dtype=dtype, device=device)
 
@@ -106,6 +138,16 @@ class BatchSolver:
                 size += b - a
             colour_offsets.append(colour_offsets[-1] + size)
         self.colour_offsets = colour_offsets
+        con_ij = np.concatenate(ij) if ij else np.zeros((0, 2), np.int64)
+        # a sweep's launches: per block (fabric, stitches) its colours one by one, then its grouped tail
+        self.sweep_plan = []
+        for lo, hi in ((0, self.n_fabric_colours), (self.n_fabric_colours, len(colour_offsets) - 1)):
+            first, group_start, order = grouped_tail(con_ij, colour_offsets, lo, hi, MAX_GROUP)
+            block = [(colour_offsets[c], colour_offsets[c + 1], None, None) for c in range(lo, first)]
+            if group_start is not None:
+                block.append((0, len(group_start) - 1, _wp(group_start.astype(np.int32), int, device),
+                              _wp(order.astype(np.int32), int, device)))
+            self.sweep_plan.append(block)
         partner_offsets = [np.array([0])]
         partners = []
         base = 0
@@ -263,15 +305,17 @@ class BatchSolver:
             for _ in range(cfg.iterations):
                 # a sweep: the fabric, the stitched vertices pushed out of the body (once sewn),
                 # then the stitches, so that the seams close over the body, not inside it
-                for c in range(len(self.colour_offsets) - 1):
-                    if c == self.n_fabric_colours and cfg.sweep_contact:
+                for block, launches in enumerate(self.sweep_plan):
+                    if block == 1 and launches and cfg.sweep_contact:
                         self._launch_body_contact(sweep=1)
-                    a, b = self.colour_offsets[c], self.colour_offsets[c + 1]
-                    wp.launch(K.solve_distance, b - a,
-                              [a, self.con_ij, self.con_rest, self.con_kind, self.lam, self.x, self.inv_mass,
-                               self.vgar, self.active, self.closing, cfg.stretch_compliance,
-                               cfg.compress_compliance, cfg.bend_compliance, 0.0, self.via, self.via_on, max_step,
-                               dt], device=d)
+                    for a, b, group_start, order in launches:
+                        kernel, head = ((K.solve_distance, [a]) if group_start is None
+                                        else (K.solve_groups, [group_start, order]))
+                        wp.launch(kernel, b - a,
+                                  head + [self.con_ij, self.con_rest, self.con_kind, self.lam, self.x, self.inv_mass,
+                                          self.vgar, self.active, self.closing, cfg.stretch_compliance,
+                                          cfg.compress_compliance, cfg.bend_compliance, 0.0, self.via, self.via_on,
+                                          max_step, dt], device=d)
             wp.launch(K.hold_attached, n, [self.x, self.target_y, self.attached, self.vgar, self.active,
                                            self.attach_on], device=d)
             if cfg.self_collision:
@@ -280,7 +324,8 @@ class BatchSolver:
                 wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, self.vgar, self.self_keep], device=d)
             if cfg.untangle_frames > 0:
                 wp.launch(K.untangle_step, n, [self.x, self.x_prev, self.untangle_dir, self.untangling,
-                                               self.reach_left, cfg.untangle_speed * dt], device=d)
+                                               self.reach_left, cfg.untangle_speed * dt, self.near, self.plane_p,
+                                               self.plane_n, cfg.body_thickness], device=d)
             self._launch_body_contact(sweep=0)
             wp.launch(K.update_velocity, n, [self.x, self.x_prev, self.v, self.vgar, self.active, self.closing,
                                              damping, math.exp(-cfg.closing_damping * dt), cfg.drag, cfg.max_speed, dt],
