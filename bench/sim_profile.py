@@ -4,7 +4,8 @@ colour) plus host work around it: the cloth BVH refit, the per-frame statistics 
 phase logic, and every `untangle_frames` frames the untangling analysis. This times each part on
 its own, after the garment has been draped for --warm frames (so contact is as in a drape), and
 counts the graph's kernel launches; with --iterations it also times graphs of other sweep counts,
-whose difference is the cost of one sweep.
+whose difference is the cost of one sweep, and last the graph with a launch per colour (no grouped
+tail colours: solver.grouped_tail), the solver's launch plan before 2026-12-21.
 
     python bench/sim_profile.py --device cuda [--garment rand_07CP4LMJRJ] [--frames 100]
 
@@ -66,7 +67,9 @@ def main():
           f"device {device} ({wp.get_device(device).name}), warp {wp.__version__}, "
           f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     rows = []
-    for iterations in [int(k) for k in args.iterations.split(",")]:
+    grouping = S.MAX_GROUP
+    runs = [(int(k), grouping) for k in args.iterations.split(",")] + [(cfg.iterations, 0)]
+    for iterations, S.MAX_GROUP in runs:  # MAX_GROUP 0: a launch per colour (solver.grouped_tail)
         c = dataclasses.replace(cfg, iterations=iterations)
         solver = S.BatchSolver([cloth], body, c, device)
         solver.load()
@@ -81,9 +84,9 @@ def main():
         S.wp.launch = real_launch
         sync()
         graph = timed(lambda: wp.capture_launch(solver.graph), sync, args.frames)
-        rows.append((f"graph replay, {iterations} sweeps a substep ({len(launches)} launches)", graph,
-                     graph / max(len(launches), 1) * 1e3))
-        if iterations == cfg.iterations:
+        rows.append((f"graph replay, {iterations} sweeps a substep ({len(launches)} launches"
+                     f"{'' if S.MAX_GROUP else ', a launch per colour'})", graph, graph / max(len(launches), 1) * 1e3))
+        if iterations == cfg.iterations and S.MAX_GROUP:
             def one_frame():
                 solver.h_active[:] = 1  # run() ends the garment at its frame limit: go on
                 solver._upload()
