@@ -161,9 +161,9 @@ def main():
     print("\none garment, in this process (CPU ms, least of 3 runs over the 164 shared specs):")
     for name, ms in steps:
         if name != ENCODE_ROW:
-            print(f"  {name:40} {ms:7.2f}")
-    print(f"  {'total':40} {sum(ms for name, ms in steps if name != ENCODE_ROW):7.2f}")
-    print(f"  ({ENCODE_ROW:38} {dict(steps)[ENCODE_ROW]:7.2f})")
+            print(f"  {name:46} {ms:7.2f}")
+    print(f"  {'total':46} {sum(ms for name, ms in steps if name != ENCODE_ROW):7.2f}")
+    print(f"  ({ENCODE_ROW:44} {dict(steps)[ENCODE_ROW]:7.2f})")
 
 
 if __name__ == "__main__":
