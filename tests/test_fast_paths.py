@@ -63,7 +63,7 @@ LLAMA3_PATTERN = QWEN2_PATTERN.replace(r"|\p{N}|", r"|\p{N}{1,3}|")
 
 
 def _tokenizer(path: Path, pre: str, normalizer: str | None = "NFC", post: str | None = None,
-               added: tuple[str, ...] = ()) -> Path:
+               added: tuple[str, ...] = (), truncate: int | None = None) -> Path:
     """A BPE tokenizer trained on the examples' GSL: `pre` a Split regex before byte-level
     (or "gpt2": ByteLevel's own regex, "single-word": byte-level alone, "whitespace")."""
     from tokenizers import Regex, Tokenizer, decoders, models, normalizers, pre_tokenizers, processors, trainers
@@ -86,6 +86,8 @@ def _tokenizer(path: Path, pre: str, normalizer: str | None = "NFC", post: str |
     elif post == "byte-level":
         tk.post_processor = processors.ByteLevel(trim_offsets=False)
     tk.add_tokens(list(added))
+    if truncate is not None:
+        tk.enable_truncation(truncate)
     tk.save(str(path))
     return path
 
@@ -95,7 +97,8 @@ def _tokenizer(path: Path, pre: str, normalizer: str | None = "NFC", post: str |
 FAST = {"qwen2": dict(pre=QWEN2_PATTERN, post="byte-level"), "gpt2": dict(pre="gpt2", normalizer=None, added=('"name"',)),
         "llama3": dict(pre=LLAMA3_PATTERN, post="template", added=("<|im_start|>",))}
 SLOW = {"single-word": dict(pre="single-word"), "lowercase": dict(pre=QWEN2_PATTERN, normalizer="lowercase"),
-        "whitespace": dict(pre="whitespace"), "lookbehind": dict(pre=r"(?<=\d+)\.|[^.]+|\.")}
+        "whitespace": dict(pre="whitespace"), "lookbehind": dict(pre=r"(?<=\d+)\.|[^.]+|\."),
+        "truncated": dict(pre=QWEN2_PATTERN, truncate=50)}
 
 
 @pytest.fixture(scope="module")
@@ -140,6 +143,16 @@ def test_token_counter_counts_printed_garments(counters, g, label):
     for name, (c, tk) in counters.items():
         for t in (text, compact_text(text)):
             assert c.count(t) == len(tk.encode(t).ids), name
+
+
+def test_token_counter_refuses_bpe_dropout(tmp_path):
+    from tokenizers import Tokenizer, models, pre_tokenizers
+
+    for dropout in (None, 0.1):  # (with dropout, encode's counts vary from call to call)
+        tk = Tokenizer(models.BPE(dropout=dropout))
+        tk.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
+        tk.save(str(tmp_path / "tokenizer.json"))
+        assert TokenCounter(str(tmp_path / "tokenizer.json")).fast == (dropout is None)
 
 
 def test_ascii_regex_keeps_the_known_constructs_and_refuses_the_rest():

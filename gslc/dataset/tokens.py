@@ -50,7 +50,7 @@ class TokenCounter:
         # One text a call: a batch of two goes to Rayon's threads, whose waiting cost 20-40 % more
         # CPU than the encoding (the process pool is the parallelism; see batch._worker_init)
         self._encode = getattr(self.tokenizer, "encode_batch_fast", self.tokenizer.encode_batch)
-        self._pieces = _pieces_regex(json.loads(self.tokenizer.to_str()))
+        self._pieces = _pieces_regex(_configuration(self.tokenizer))
         self._special = self.tokenizer.num_special_tokens_to_add(False)
         # encode splits a text at its added tokens first (Qwen's <|im_start|>, ...): such a text is encode's
         self._added = tuple(t.content for t in self.tokenizer.get_added_tokens_decoder().values())
@@ -96,6 +96,17 @@ class _PieceCounts(dict):
     def __missing__(self, piece: str) -> int:
         n = self[piece] = len(self._bpe.tokenize(piece.translate(self._byte_level)))
         return n
+
+
+def _configuration(tk) -> dict:
+    """The parts of a tokenizer's tokenizer.json a fast count depends on, in its keys — not the
+    vocabulary and merges (tens of MB of JSON for a real model's)."""
+    def state(part):
+        return None if part is None else json.loads(part.__getstate__())
+
+    return dict(truncation=tk.truncation, padding=tk.padding, normalizer=state(tk.normalizer),
+                pre_tokenizer=state(tk.pre_tokenizer),
+                model=dict(type=type(tk.model).__name__, dropout=getattr(tk.model, "dropout", None)))
 
 
 def _pieces_regex(config: dict) -> re.Pattern | None:
