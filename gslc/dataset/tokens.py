@@ -20,8 +20,6 @@ import json
 import re
 from functools import lru_cache
 
-# the characters a fast count accepts: on them \s is [ \n] and . is [^\n] in both regex engines
-_OUTSIDE_ALPHABET = re.compile(r"[^\x20-\x7e\n]")
 # tokenizers' ByteLevel(use_regex=True) pattern (GPT-2's)
 GPT2_PATTERN = r"'s|'t|'re|'ve|'m|'ll|'d| ?\p{L}+| ?\p{N}+| ?[^\s\p{L}\p{N}]+|\s+(?!\S)|\s+"
 # Qwen2's split (transformers' Qwen2Converter; Qwen2.5 and Qwen3 keep it): the benchmark's and tests'
@@ -74,7 +72,9 @@ class TokenCounter:
         return len(self._encode([text])[0]) if n is None else n
 
     def _fast_count(self, text: str) -> int | None:
-        if _OUTSIDE_ALPHABET.search(text) or any(map(text.__contains__, self._added)):
+        # the characters a fast count accepts, printable ASCII and newlines: on them \s is [ \n]
+        # and . is [^\n] in both regex engines (isascii is O(1) on CPython's ASCII strings)
+        if not (text.isascii() and text.replace("\n", "").isprintable()) or any(map(text.__contains__, self._added)):
             return None
         pieces = self._pieces.findall(text)
         # characters between the pieces (a pattern that does not cover the text; encode's
