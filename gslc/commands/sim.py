@@ -61,9 +61,9 @@ def add_drape_arguments(p, *, device: bool = True, batch: bool = True) -> None:
                    help="g = 981 cm/s² without GarmentCode's drag and 25 cm/s cap (default: GarmentCode's "
                         "dynamics, 9.81 cm/s², as its simulator runs them)")
     p.add_argument("--untangle", action="store_true",
-                   help="move cloth that crossed itself back through every 5 frames (gslc.sim.untangle; off by "
-                        "default until a protocol pass of the shared garments with it is made: docs/simulation.md, "
-                        "Untangling)")
+                   help="move cloth that crossed itself back through every 5 frames, never into the body "
+                        "(gslc.sim.untangle; off by default: on the shared garments it drapes one more of 164 "
+                        "at 60 %% of the batched throughput, docs/simulation.md, Untangling)")
 
 
 def drape_settings(args):
