@@ -6,14 +6,16 @@ RSS of the building process and of its workers, and where one garment's time goe
     python bench/dataset.py [--garments 5000] [--jobs 1,2] [--tokenizer-style qwen2|single-word]
     (--jobs '': the per-step table only)
 
-The tokenizer is trained here (no downloads) but built like the paper's model's: Qwen2/Qwen3's
-tokenizer.json is an NFC normalizer, a regex Split (tokens.QWEN2_PATTERN, "isolated") and a byte-level
-BPE over each piece, so a GSL document is ~6,000 short pre-tokens (every digit its own), most of
-them repeats the BPE word cache answers. The vocabulary asked for is Qwen's size; trained on GSL
-alone it stops where no merge is left (a few hundred tokens: its pieces are short), which is what
-a real vocabulary does to these pieces too (a digit, a punctuation run, a word). `single-word`
-is the tokenizer this benchmark used before (byte-level without the regex: the whole document
-one BPE word, all merges and no cache), kept as a comparison row: no real VLM tokenizer works so.
+The tokenizer is trained here (no downloads) but built like the paper's model's (Qwen3-VL):
+Qwen2/Qwen3's tokenizer.json is an NFC normalizer, a regex Split (gslc.dataset.tokens.QWEN2_PATTERN,
+"isolated"), byte-level BPE over each piece and the ByteLevel post-processor, so a GSL document is
+~6,000 short pieces (every digit its own), mostly repeats. The vocabulary asked for is Qwen's size;
+trained on GSL alone it stops where no merge is left (452 tokens: no piece is longer than a word,
+a punctuation run or a digit, which is what a real vocabulary makes of them too). Such pieces make
+tokenizers' encode slower than one long word (per-piece work; the last row of the per-step table),
+which is why gslc counts them itself (gslc/dataset/tokens.py). `--tokenizer-style single-word` is
+the tokenizer this benchmark used before, kept for comparison rows: byte-level BPE without the
+regex, the whole document one BPE word, as no VLM tokenizer works.
 """
 from __future__ import annotations
 
