@@ -56,7 +56,8 @@ class TokenCounter:
             from tokenizers import pre_tokenizers
 
             ascii_chars = "".join(map(chr, range(0x20, 0x7f))) + "\n"
-            (mapped, _), = pre_tokenizers.ByteLevel(add_prefix_space=False, use_regex=False).pre_tokenize_str(ascii_chars)
+            byte_level = pre_tokenizers.ByteLevel(add_prefix_space=False, use_regex=False)
+            (mapped, _), = byte_level.pre_tokenize_str(ascii_chars)
             self._piece_counts = _PieceCounts(self.tokenizer.model, str.maketrans(ascii_chars, mapped))
             probes = [(n, p) for p in _PROBES if (n := self._fast_count(p)) is not None]
             if not probes or any(n != len(self._encode([p])[0]) for n, p in probes):
@@ -74,7 +75,9 @@ class TokenCounter:
     def _fast_count(self, text: str) -> int | None:
         # the characters a fast count accepts, printable ASCII and newlines: on them \s is [ \n]
         # and . is [^\n] in both regex engines (isascii is O(1) on CPython's ASCII strings)
-        if not (text.isascii() and text.replace("\n", "").isprintable()) or any(map(text.__contains__, self._added)):
+        if not (text.isascii() and text.replace("\n", "").isprintable()):
+            return None
+        if any(map(text.__contains__, self._added)):
             return None
         pieces = self._pieces.findall(text)
         # characters between the pieces (a pattern that does not cover the text; encode's
