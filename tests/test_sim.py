@@ -487,16 +487,61 @@ def test_grouped_colours_drape_as_one_launch_per_colour(mean_all, skirt_and_shir
     skirt, shirt = skirt_and_shirt
     cloths = [build_cloth(lowered(m), CFG.attachment_labels) for m in (SKIRT, SHIRT)]
     grouped = S.BatchSolver(cloths, mean_all, CFG, "cpu").sweep_plan
-    monkeypatch.setattr(S, "MAX_GROUP", 0)  # no group is that small: a launch per colour
+    monkeypatch.setattr(S, "MAX_GROUP", 0)  # no group is that small: a launch per fabric colour
     per_colour = S.BatchSolver(cloths, mean_all, CFG, "cpu").sweep_plan
-    n_colours = max(c.n_colours for c in cloths)
-    assert sum(map(len, per_colour)) == n_colours
-    assert sum(map(len, grouped)) <= n_colours - 2  # the shirt's stitch colours meet at corners
+    assert [len(block) for block in per_colour] == [max(c.n_fabric_colours for c in cloths), 1]
+    assert len(grouped[0]) <= len(per_colour[0]) - 2
     ungrouped = drape_many([lowered(SKIRT), lowered(SHIRT)], mean_all, CFG, "cpu", ["skirt", "shirt"],
                            max_frames=FRAMES)
     for a, b in zip((skirt, shirt), ungrouped):
         assert (a.label, a.frames) == (b.label, b.frames)
         np.testing.assert_array_equal(a.vertices, b.vertices)
+
+
+def test_a_sewn_corner_closes_as_one_point():
+    # four vertices joined by a chain of three stitches (two collar ends and two torso fronts at a
+    # centre front): once sewn they move together to their mass-weighted centroid; while the seams
+    # close, each stitch is projected in turn (rate-limited), which leaves the chain open
+    import warp as wp
+
+    from gslc.sim import kernels as K
+    from gslc.sim.solver import stitch_groups
+
+    ij = np.array([[0, 1], [4, 5], [2, 3], [1, 2]])  # colour order: two pairs, a lone stitch, then the chain's link
+    x0 = np.array([[-1.0, 0, 0], [0, 0.5, 0], [0.2, -0.5, 0], [1.0, 0, 0], [5.0, 0, 0], [6.0, 0, 0]])
+    inv_mass = np.array([1.0, 2.0, 1.0, 1.0, 1.0, 1.0])
+    # the chain 0-1-2-3 (constraints 0, 3, 2) is one group, the lone stitch 4-5 another
+    group_start, order, vertex_start, vertices = stitch_groups(ij, 0, 4)
+    assert sorted(order[group_start[k]:group_start[k + 1]].tolist() for k in range(2)) == [[0, 2, 3], [1]]
+    expected = (x0[:4] / inv_mass[:4, None]).sum(axis=0) / (1.0 / inv_mass[:4]).sum()
+    for closing in (0, 1):
+        x = wp.array(x0, dtype=wp.vec3, device="cpu")
+        arrays = [wp.array(a, dtype=int, device="cpu") for a in (group_start, order, vertex_start, vertices)]
+        wp.launch(K.solve_stitches, 2, arrays + [
+            wp.array(ij.astype(np.int32), dtype=wp.vec2i, device="cpu"), wp.zeros(4, dtype=float, device="cpu"),
+            wp.full(4, 2, dtype=int, device="cpu"), wp.zeros(4, dtype=float, device="cpu"), x,
+            wp.array(inv_mass, dtype=float, device="cpu"), wp.zeros(6, dtype=int, device="cpu"),
+            wp.ones(1, dtype=int, device="cpu"), wp.full(1, closing, dtype=int, device="cpu"), 1e-8, 2e-7, 2e-5, 0.0,
+            wp.zeros(4, dtype=wp.vec3, device="cpu"), wp.zeros(4, dtype=int, device="cpu"), 0.1, 1 / 600, 1],
+            device="cpu")
+        out = x.numpy()
+        if closing:  # each projection closes a pair by 0.1 cm at most
+            np.testing.assert_allclose(out[4:, 0], [5.05, 5.95], atol=1e-5)
+            assert np.linalg.norm(out[0] - out[1]) > 0.5
+        else:  # a lone stitch: its pair meets (to the fabric's compliance); the corner: one point
+            np.testing.assert_allclose(out[4:, 0], [5.5, 5.5], atol=2e-3)
+            np.testing.assert_allclose(out[:4], np.tile(expected, (4, 1)), atol=1e-5)
+
+
+def test_sewn_corners_close_a_collar_on_two_torso_fronts(mean_all, shared_dir):
+    # rand_BXU7T7QSKQ's collar ends meet both torso fronts at the centre front neck: stitched one
+    # after another, that corner stayed ~7 mm open at every frame (every other seam closed); moved
+    # as one point once sewn, it closes
+    mesh = lowered_shared(shared_dir, "rand_BXU7T7QSKQ")
+    corners = drape(mesh, mean_all, CFG, "cpu", "garment", max_frames=300)
+    in_turn = drape(mesh, mean_all, replace(CFG, sewn_corners=False), "cpu", "garment", max_frames=300)
+    assert corners.static and in_turn.static
+    assert corners.max_stitch_gap_cm < 0.1 < 0.5 < in_turn.max_stitch_gap_cm, (corners, in_turn)
 
 
 def test_layer_friction_rises_at_late_frames(mean_all):

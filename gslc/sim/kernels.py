@@ -122,6 +122,51 @@ def solve_groups(group_start: wp.array[int], order: wp.array[int], ij: wp.array[
 
 
 @wp.kernel
+def solve_stitches(group_start: wp.array[int], order: wp.array[int], vertex_start: wp.array[int],
+                   vertices: wp.array[int], ij: wp.array[wp.vec2i], rest: wp.array[float], kind: wp.array[int],
+                   lam: wp.array[float], x: wp.array[wp.vec3], inv_mass: wp.array[float], vgar: wp.array[int],
+                   active: wp.array[int], closing: wp.array[int], stretch_compliance: float,
+                   compress_compliance: float, bend_compliance: float, stitch_compliance: float,
+                   via: wp.array[wp.vec3], via_on: wp.array[int], max_step: float, dt: float,
+                   corners: int):
+    """The stitches, a thread per group of them that share vertices (solver.stitch_groups), each
+    group's in colour order. A group of several stitches is a corner where three or more panels
+    meet, whose vertices are one point of the garment: with `corners`, once sewn (and with no
+    stitch of it closing through a via) they move together to their mass-weighted centroid, the
+    projection of all its stitches at once (SimConfig.sewn_corners). One after another, each
+    stitch pulled its pair together and the last one pulled the others apart again: at the centre
+    front of rand_BXU7T7QSKQ (two collar ends, two torso fronts) every sweep ended with two of its
+    three stitches 8 and 4 mm open."""
+    t = wp.tid()
+    a = group_start[t]
+    b = group_start[t + 1]
+    g = vgar[ij[order[a]][0]]
+    if active[g] == 0:
+        return
+    corner = corners != 0 and b - a > 1 and closing[g] == 0
+    for q in range(a, b):
+        if via_on[order[q]] != 0:
+            corner = False
+    if corner:
+        total = wp.vec3(0.0)
+        mass = float(0.0)
+        for q in range(vertex_start[t], vertex_start[t + 1]):
+            w = inv_mass[vertices[q]]
+            if w > 0.0:
+                total = total + x[vertices[q]] / w
+                mass = mass + 1.0 / w
+        if mass > 0.0:
+            c = total / mass
+            for q in range(vertex_start[t], vertex_start[t + 1]):
+                if inv_mass[vertices[q]] > 0.0:
+                    x[vertices[q]] = c
+        return
+    for q in range(a, b):
+        project_distance(order[q], ij, rest, kind, lam, x, inv_mass, vgar, active, closing, stretch_compliance,
+                         compress_compliance, bend_compliance, stitch_compliance, via, via_on, max_step, dt)
+
+
+@wp.kernel
 def hold_attached(x: wp.array[wp.vec3], target_y: wp.array[float], attached: wp.array[int], vgar: wp.array[int],
                   active: wp.array[int], attach_on: wp.array[int]):
     """Attachment constraint: labelled vertices (waistbands, collars) keep their height and move

@@ -61,6 +61,11 @@ class SimConfig:
     # stitches_open, 1.9 cm; with it: success, 0.5 mm). Pushing all the cloth there pushed inner
     # layers through outer ones (rand_L3B8Q4G92H: 431 self-crossing edges against 252)
     sweep_contact: bool = True
+    # once sewn, the vertices of a corner where three or more panels meet (stitches sharing
+    # vertices) move as one to their centroid, the projection of all its stitches at once: one
+    # stitch after another left the centre front of rand_BXU7T7QSKQ (two collar ends, two torso
+    # fronts) 8.1 mm open every sweep (with it: 0.5 mm, a success; kernels.solve_stitches)
+    sewn_corners: bool = True
     body_planes: bool = True  # substeps collide with per-frame tangent planes (False: a BVH query each)
     # a vertex whose plane turned by more than this in a frame is in a crevice (armpit, crotch)
     # and collides with the exact body for the next crevice_frames (kernels.body_planes); 180: off

@@ -75,27 +75,47 @@ class Carried:
 MAX_GROUP = 4
 
 
+def _groups(sub: np.ndarray):
+    """Connected groups of the two-vertex constraints `sub`: (group of each constraint, vertices,
+    group of each vertex)."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    vertices, ends = np.unique(sub.reshape(-1), return_inverse=True)
+    ends = ends.reshape(-1, 2)
+    graph = csr_matrix((np.ones(len(sub)), (ends[:, 0], ends[:, 1])), shape=(len(vertices), len(vertices)))
+    labels = connected_components(graph, directed=False)[1]
+    return labels[ends[:, 0]], vertices, labels
+
+
+def _csr(labels: np.ndarray, base: int = 0):
+    """(start, members): members (base + index, grouped by label, in index order within a group)."""
+    return (np.concatenate([[0], np.cumsum(np.bincount(labels))]).astype(np.int32),
+            (base + np.argsort(labels, kind="stable")).astype(np.int32))
+
+
 def grouped_tail(ij: np.ndarray, offsets, lo: int, hi: int, max_group: int = MAX_GROUP):
     """(first, group_start, order): colours lo..first-1 launch one by one, colours first..hi-1
     together as groups (CSR: group_start over `order`, constraint indices, each group's in colour
     order); first == hi when fewer than two colours group."""
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import connected_components
-
     first, labels = hi, None
     for cand in range(hi - 1, lo - 1, -1):
-        sub = ij[offsets[cand]:offsets[hi]]
-        vertices, ends = np.unique(sub.reshape(-1), return_inverse=True)
-        ends = ends.reshape(-1, 2)
-        graph = csr_matrix((np.ones(len(sub)), (ends[:, 0], ends[:, 1])), shape=(len(vertices), len(vertices)))
-        group = connected_components(graph, directed=False)[1][ends[:, 0]]
+        group = _groups(ij[offsets[cand]:offsets[hi]])[0]
         if np.bincount(group).max() > max_group:
             break
         first, labels = cand, group
     if hi - first < 2:
         return hi, None, None
-    order = offsets[first] + np.argsort(labels, kind="stable")  # stable: a group's constraints in index (colour) order
-    return first, np.concatenate([[0], np.cumsum(np.bincount(labels))]), order
+    return (first, *_csr(labels, offsets[first]))
+
+
+def stitch_groups(ij: np.ndarray, a: int, b: int):
+    """The stitches a..b-1 (all stitch colours) as groups sharing vertices, for kernels.solve_stitches:
+    (group_start, order: constraint indices in colour order, vertex_start, vertices)."""
+    labels, vertices, vertex_labels = _groups(ij[a:b])
+    group_start, order = _csr(labels, a)
+    vertex_start, members = _csr(vertex_labels)
+    return group_start, order, vertex_start, vertices[members].astype(np.int32)
 
 
 def _wp(a, dtype, device):
@@ -139,15 +159,18 @@ class BatchSolver:
             colour_offsets.append(colour_offsets[-1] + size)
         self.colour_offsets = colour_offsets
         con_ij = np.concatenate(ij) if ij else np.zeros((0, 2), np.int64)
-        # a sweep's launches: per block (fabric, stitches) its colours one by one, then its grouped tail
-        self.sweep_plan = []
-        for lo, hi in ((0, self.n_fabric_colours), (self.n_fabric_colours, len(colour_offsets) - 1)):
-            first, group_start, order = grouped_tail(con_ij, colour_offsets, lo, hi, MAX_GROUP)
-            block = [(colour_offsets[c], colour_offsets[c + 1], None, None) for c in range(lo, first)]
-            if group_start is not None:
-                block.append((0, len(group_start) - 1, _wp(group_start.astype(np.int32), int, device),
-                              _wp(order.astype(np.int32), int, device)))
-            self.sweep_plan.append(block)
+        # a sweep's launches, (kernel, threads, leading arguments): the fabric colours one by one and
+        # its grouped tail, then the stitches in one launch
+        first, group_start, order = grouped_tail(con_ij, colour_offsets, 0, self.n_fabric_colours, MAX_GROUP)
+        fabric = [(K.solve_distance, colour_offsets[c + 1] - colour_offsets[c], [colour_offsets[c]])
+                  for c in range(first)]
+        if group_start is not None:
+            fabric.append((K.solve_groups, len(group_start) - 1, [_wp(group_start, int, device), _wp(order, int, device)]))
+        stitches = []
+        if colour_offsets[-1] > colour_offsets[self.n_fabric_colours]:
+            arrays = stitch_groups(con_ij, colour_offsets[self.n_fabric_colours], colour_offsets[-1])
+            stitches.append((K.solve_stitches, len(arrays[0]) - 1, [_wp(a, int, device) for a in arrays]))
+        self.sweep_plan = [fabric, stitches]
         partner_offsets = [np.array([0])]
         partners = []
         base = 0
@@ -308,14 +331,13 @@ class BatchSolver:
                 for block, launches in enumerate(self.sweep_plan):
                     if block == 1 and launches and cfg.sweep_contact:
                         self._launch_body_contact(sweep=1)
-                    for a, b, group_start, order in launches:
-                        kernel, head = ((K.solve_distance, [a]) if group_start is None
-                                        else (K.solve_groups, [group_start, order]))
-                        wp.launch(kernel, b - a,
+                    for kernel, threads, head in launches:
+                        tail = [int(cfg.sewn_corners)] if kernel is K.solve_stitches else []
+                        wp.launch(kernel, threads,
                                   head + [self.con_ij, self.con_rest, self.con_kind, self.lam, self.x, self.inv_mass,
                                           self.vgar, self.active, self.closing, cfg.stretch_compliance,
                                           cfg.compress_compliance, cfg.bend_compliance, 0.0, self.via, self.via_on,
-                                          max_step, dt], device=d)
+                                          max_step, dt] + tail, device=d)
             wp.launch(K.hold_attached, n, [self.x, self.target_y, self.attached, self.vgar, self.active,
                                            self.attach_on], device=d)
             if cfg.self_collision:
