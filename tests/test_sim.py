@@ -517,13 +517,16 @@ def test_a_sewn_corner_closes_as_one_point():
     for closing in (0, 1):
         x = wp.array(x0, dtype=wp.vec3, device="cpu")
         arrays = [wp.array(a, dtype=int, device="cpu") for a in (group_start, order, vertex_start, vertices)]
-        wp.launch(K.solve_stitches, 2, arrays + [
-            wp.array(ij.astype(np.int32), dtype=wp.vec2i, device="cpu"), wp.zeros(4, dtype=float, device="cpu"),
-            wp.full(4, 2, dtype=int, device="cpu"), wp.zeros(4, dtype=float, device="cpu"), x,
-            wp.array(inv_mass, dtype=float, device="cpu"), wp.zeros(6, dtype=int, device="cpu"),
-            wp.ones(1, dtype=int, device="cpu"), wp.full(1, closing, dtype=int, device="cpu"), 1e-8, 2e-7, 2e-5, 0.0,
-            wp.zeros(4, dtype=wp.vec3, device="cpu"), wp.zeros(4, dtype=int, device="cpu"), 0.1, 1 / 600, 1],
-            device="cpu")
+        con = K.Distances()
+        con.ij, con.rest = wp.array(ij.astype(np.int32), dtype=wp.vec2i, device="cpu"), wp.zeros(4, dtype=float, device="cpu")
+        con.kind, con.lam = wp.full(4, 2, dtype=int, device="cpu"), wp.zeros(4, dtype=float, device="cpu")
+        con.x, con.inv_mass = x, wp.array(inv_mass, dtype=float, device="cpu")
+        con.vgar, con.active = wp.zeros(6, dtype=int, device="cpu"), wp.ones(1, dtype=int, device="cpu")
+        con.closing = wp.full(1, closing, dtype=int, device="cpu")
+        con.stretch_compliance, con.compress_compliance, con.bend_compliance, con.stitch_compliance = 1e-8, 2e-7, 2e-5, 0.0
+        con.via, con.via_on = wp.zeros(4, dtype=wp.vec3, device="cpu"), wp.zeros(4, dtype=int, device="cpu")
+        con.max_step, con.dt = 0.1, 1 / 600
+        wp.launch(K.solve_stitches, 2, arrays + [1, con], device="cpu")
         out = x.numpy()
         if closing:  # each projection closes a pair by 0.1 cm at most
             np.testing.assert_allclose(out[4:, 0], [5.05, 5.95], atol=1e-5)

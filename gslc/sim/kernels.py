@@ -39,34 +39,57 @@ def at_most(v: wp.vec3, max_length: float):
     return v
 
 
+@wp.struct
+class Distances:
+    """What every distance-constraint kernel reads: the constraints (vertex pairs, rest lengths,
+    kinds, Lagrange multipliers, stitch vias), the vertices, the garments' switches and the
+    step's settings."""
+    ij: wp.array[wp.vec2i]
+    rest: wp.array[float]
+    kind: wp.array[int]
+    lam: wp.array[float]
+    x: wp.array[wp.vec3]
+    inv_mass: wp.array[float]
+    vgar: wp.array[int]
+    active: wp.array[int]
+    closing: wp.array[int]
+    stretch_compliance: float
+    compress_compliance: float
+    bend_compliance: float
+    stitch_compliance: float
+    via: wp.array[wp.vec3]
+    via_on: wp.array[int]
+    max_step: float
+    dt: float
+
+
 @wp.func
-def project_distance(k: int, ij: wp.array[wp.vec2i], rest: wp.array[float], kind: wp.array[int],
-                     lam: wp.array[float], x: wp.array[wp.vec3], inv_mass: wp.array[float], vgar: wp.array[int],
-                     active: wp.array[int], closing: wp.array[int], stretch_compliance: float,
-                     compress_compliance: float, bend_compliance: float, stitch_compliance: float,
-                     via: wp.array[wp.vec3], via_on: wp.array[int], max_step: float, dt: float):
+def project_distance(k: int, con: Distances):
     """XPBD distance constraint k. While a garment's stitches close, a stitch (or an edge stretched
     beyond twice its rest length: the seam triangles of a welded mesh) moves its pair by at most
-    `max_step` cm per projection, so seams close at a bounded speed. Once closed, nothing is capped: a capped stitch would lose every sweep to the
-    uncapped fabric constraints and let a heavy skirt slide off its waistband. A stitch whose
-    midpoint lies inside the body (`via_on`, from stitch_vias) sends both vertices to `via`, the
-    surface point above that midpoint, instead of straight at each other through the body."""
-    i = ij[k][0]
-    j = ij[k][1]
-    g = vgar[i]
-    if active[g] == 0:
+    `max_step` cm per projection, so seams close at a bounded speed. Once closed, nothing is
+    capped: a capped stitch would lose every sweep to the uncapped fabric constraints and let a
+    heavy skirt slide off its waistband. A stitch whose midpoint lies inside the body (`via_on`,
+    from stitch_vias) sends both vertices to `via`, the surface point above that midpoint, instead
+    of straight at each other through the body."""
+    x = con.x
+    i = con.ij[k][0]
+    j = con.ij[k][1]
+    g = con.vgar[i]
+    if con.active[g] == 0:
         return
-    wi = inv_mass[i]
-    wj = inv_mass[j]
+    wi = con.inv_mass[i]
+    wj = con.inv_mass[j]
     w = wi + wj
     if w == 0.0:
         return
-    if via_on[k] != 0:
-        di = via[k] - x[i]
-        dj = via[k] - x[j]
-        if closing[g] != 0:
-            di = at_most(di, max_step)
-            dj = at_most(dj, max_step)
+    closing = con.closing[g] != 0
+    if con.via_on[k] != 0:
+        di = con.via[k] - x[i]
+        dj = con.via[k] - x[j]
+        if closing:
+            di = at_most(di, con.max_step)
+            dj = at_most(dj, con.max_step)
         x[i] = x[i] + di
         x[j] = x[j] + dj
         return
@@ -74,61 +97,46 @@ def project_distance(k: int, ij: wp.array[wp.vec2i], rest: wp.array[float], kind
     length = wp.length(d)
     if length < 1.0e-7:
         return
-    c = length - rest[k]
-    kd = kind[k]
-    alpha = stretch_compliance
+    c = length - con.rest[k]
+    kd = con.kind[k]
+    alpha = con.stretch_compliance
     if kd == STRETCH:
         if c < 0.0:
-            alpha = compress_compliance
+            alpha = con.compress_compliance
     elif kd == BEND:
-        alpha = bend_compliance
-    elif closing[g] != 0:
-        alpha = stitch_compliance
-    at = alpha / (dt * dt)
-    dl = (-c - at * lam[k]) / (w + at)
-    if closing[g] != 0 and (kd == STITCH or c > rest[k]):
-        cap = max_step / w
+        alpha = con.bend_compliance
+    elif closing:
+        alpha = con.stitch_compliance
+    at = alpha / (con.dt * con.dt)
+    dl = (-c - at * con.lam[k]) / (w + at)
+    if closing and (kd == STITCH or c > con.rest[k]):
+        cap = con.max_step / w
         dl = wp.clamp(dl, -cap, cap)
-    lam[k] = lam[k] + dl
+    con.lam[k] = con.lam[k] + dl
     n = d / length
     x[i] = x[i] + n * (wi * dl)
     x[j] = x[j] - n * (wj * dl)
 
 
 @wp.kernel
-def solve_distance(start: int, ij: wp.array[wp.vec2i], rest: wp.array[float], kind: wp.array[int],
-                   lam: wp.array[float], x: wp.array[wp.vec3], inv_mass: wp.array[float], vgar: wp.array[int],
-                   active: wp.array[int], closing: wp.array[int], stretch_compliance: float,
-                   compress_compliance: float, bend_compliance: float, stitch_compliance: float,
-                   via: wp.array[wp.vec3], via_on: wp.array[int], max_step: float, dt: float):
+def solve_distance(start: int, con: Distances):
     """The constraints of one colour (no two share a vertex), a thread each."""
-    project_distance(start + wp.tid(), ij, rest, kind, lam, x, inv_mass, vgar, active, closing, stretch_compliance,
-                     compress_compliance, bend_compliance, stitch_compliance, via, via_on, max_step, dt)
+    project_distance(start + wp.tid(), con)
 
 
 @wp.kernel
-def solve_groups(group_start: wp.array[int], order: wp.array[int], ij: wp.array[wp.vec2i], rest: wp.array[float],
-                 kind: wp.array[int], lam: wp.array[float], x: wp.array[wp.vec3], inv_mass: wp.array[float],
-                 vgar: wp.array[int], active: wp.array[int], closing: wp.array[int], stretch_compliance: float,
-                 compress_compliance: float, bend_compliance: float, stitch_compliance: float,
-                 via: wp.array[wp.vec3], via_on: wp.array[int], max_step: float, dt: float):
-    """Several colours in one launch (solver.launch_plan): a thread per group of their constraints
+def solve_groups(group_start: wp.array[int], order: wp.array[int], con: Distances):
+    """Several colours in one launch (solver.grouped_tail): a thread per group of their constraints
     that share vertices, each group's constraints one after another in colour order. Groups share
     no vertex, so this is what a launch per colour computes, with fewer launches."""
     t = wp.tid()
     for q in range(group_start[t], group_start[t + 1]):
-        project_distance(order[q], ij, rest, kind, lam, x, inv_mass, vgar, active, closing, stretch_compliance,
-                         compress_compliance, bend_compliance, stitch_compliance, via, via_on, max_step, dt)
+        project_distance(order[q], con)
 
 
 @wp.kernel
 def solve_stitches(group_start: wp.array[int], order: wp.array[int], vertex_start: wp.array[int],
-                   vertices: wp.array[int], ij: wp.array[wp.vec2i], rest: wp.array[float], kind: wp.array[int],
-                   lam: wp.array[float], x: wp.array[wp.vec3], inv_mass: wp.array[float], vgar: wp.array[int],
-                   active: wp.array[int], closing: wp.array[int], stretch_compliance: float,
-                   compress_compliance: float, bend_compliance: float, stitch_compliance: float,
-                   via: wp.array[wp.vec3], via_on: wp.array[int], max_step: float, dt: float,
-                   corners: int):
+                   vertices: wp.array[int], corners: int, con: Distances):
     """The stitches, a thread per group of them that share vertices (solver.stitch_groups), each
     group's in colour order. A group of several stitches is a corner where three or more panels
     meet, whose vertices are one point of the garment: with `corners`, once sewn (and with no
@@ -140,30 +148,29 @@ def solve_stitches(group_start: wp.array[int], order: wp.array[int], vertex_star
     t = wp.tid()
     a = group_start[t]
     b = group_start[t + 1]
-    g = vgar[ij[order[a]][0]]
-    if active[g] == 0:
+    g = con.vgar[con.ij[order[a]][0]]
+    if con.active[g] == 0:
         return
-    corner = corners != 0 and b - a > 1 and closing[g] == 0
+    corner = corners != 0 and b - a > 1 and con.closing[g] == 0
     for q in range(a, b):
-        if via_on[order[q]] != 0:
+        if con.via_on[order[q]] != 0:
             corner = False
     if corner:
         total = wp.vec3(0.0)
         mass = float(0.0)
         for q in range(vertex_start[t], vertex_start[t + 1]):
-            w = inv_mass[vertices[q]]
+            w = con.inv_mass[vertices[q]]
             if w > 0.0:
-                total = total + x[vertices[q]] / w
+                total = total + con.x[vertices[q]] / w
                 mass = mass + 1.0 / w
         if mass > 0.0:
-            c = total / mass
+            centroid = total / mass
             for q in range(vertex_start[t], vertex_start[t + 1]):
-                if inv_mass[vertices[q]] > 0.0:
-                    x[vertices[q]] = c
+                if con.inv_mass[vertices[q]] > 0.0:
+                    con.x[vertices[q]] = centroid
         return
     for q in range(a, b):
-        project_distance(order[q], ij, rest, kind, lam, x, inv_mass, vgar, active, closing, stretch_compliance,
-                         compress_compliance, bend_compliance, stitch_compliance, via, via_on, max_step, dt)
+        project_distance(order[q], con)
 
 
 @wp.kernel

@@ -169,7 +169,8 @@ class BatchSolver:
         stitches = []
         if colour_offsets[-1] > colour_offsets[self.n_fabric_colours]:
             arrays = stitch_groups(con_ij, colour_offsets[self.n_fabric_colours], colour_offsets[-1])
-            stitches.append((K.solve_stitches, len(arrays[0]) - 1, [_wp(a, int, device) for a in arrays]))
+            stitches.append((K.solve_stitches, len(arrays[0]) - 1,
+                             [_wp(a, int, device) for a in arrays] + [int(cfg.sewn_corners)]))
         self.sweep_plan = [fabric, stitches]
         partner_offsets = [np.array([0])]
         partners = []
@@ -303,6 +304,13 @@ class BatchSolver:
         max_step = cfg.closing_speed * dt / cfg.iterations
         damping = math.exp(-cfg.damping * dt)
         gravity = wp.vec3(0.0, -cfg.gravity, 0.0)
+        distances = K.Distances()
+        for name in ("x", "inv_mass", "vgar", "active", "closing", "lam", "via", "via_on"):
+            setattr(distances, name, getattr(self, name))
+        distances.ij, distances.rest, distances.kind = self.con_ij, self.con_rest, self.con_kind
+        distances.stretch_compliance, distances.compress_compliance = cfg.stretch_compliance, cfg.compress_compliance
+        distances.bend_compliance, distances.stitch_compliance = cfg.bend_compliance, 0.0
+        distances.max_step, distances.dt = max_step, dt
         # broad phases, once per frame, with room for a frame's motion
         wp.launch(K.body_planes, n, [self.x, self.vgar, self.active, self.body.id,
                                      cfg.body_query_radius + cfg.frame_margin, self.near, self.plane_p,
@@ -332,12 +340,7 @@ class BatchSolver:
                     if block == 1 and launches and cfg.sweep_contact:
                         self._launch_body_contact(sweep=1)
                     for kernel, threads, head in launches:
-                        tail = [int(cfg.sewn_corners)] if kernel is K.solve_stitches else []
-                        wp.launch(kernel, threads,
-                                  head + [self.con_ij, self.con_rest, self.con_kind, self.lam, self.x, self.inv_mass,
-                                          self.vgar, self.active, self.closing, cfg.stretch_compliance,
-                                          cfg.compress_compliance, cfg.bend_compliance, 0.0, self.via, self.via_on,
-                                          max_step, dt] + tail, device=d)
+                        wp.launch(kernel, threads, head + [distances], device=d)
             wp.launch(K.hold_attached, n, [self.x, self.target_y, self.attached, self.vgar, self.active,
                                            self.attach_on], device=d)
             if cfg.self_collision:
