@@ -633,9 +633,10 @@ def untangle_step(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], direction: wp
     `reach_left` in all: a piece that stays cut off (held by a seam, say) would otherwise be
     dragged on at the untangling speed for ever and tear its seams (metres apart, on the GPU).
     Nor does it move into the body: a vertex whose step would end within `thickness` of its body
-    plane (body_planes) stops untangling for good (its reach spent). Without that, sleeve pieces moved back through the layer
-    they crossed went on into the arm and tore their seams open 2–8 cm (H200, 2026-12-21:
-    rand_L3B8Q4G92H, rand_32U5CXUHGK, rand_U1I21PGPP4 with cloth 4–7 cm inside the arm)."""
+    plane (body_planes) stops untangling for good (its reach spent). Without that, sleeve pieces
+    moved back through the layer they crossed went on into the arm and tore their seams open
+    2–8 cm (H200, 2026-12-21: rand_L3B8Q4G92H, rand_32U5CXUHGK, rand_U1I21PGPP4 with cloth 4–7 cm
+    inside the arm)."""
     i = wp.tid()
     if untangling[i] == 0:
         return
