@@ -66,12 +66,10 @@ class Carried:
     arrays: dict
 
 
-# The last colours of a block (the fabric's, the stitches') run in one launch when their
-# constraints split into groups of at most MAX_GROUP that share vertices (kernels.solve_groups, a
-# thread a group): the last fabric colours hold a few dozen constraints at the mesh's busiest
-# vertices and the stitch colours after the first only the corners where three or four panels
-# meet, while a frame on the GPU is launch-bound (~5 µs a launch whatever its size; a 12.7k-vertex
-# garment's frame is 1,506 launches: bench/sim_profile.py)
+# The last fabric colours run in one launch when their constraints split into groups of at most
+# MAX_GROUP that share vertices (kernels.solve_groups, a thread a group): they hold a few dozen
+# constraints at the mesh's busiest vertices, and a launch costs ~2–6 µs on an H200 whatever its
+# size (bench/sim_profile.py). The stitches are one launch of their own (stitch_groups).
 MAX_GROUP = 4
 
 
@@ -203,7 +201,7 @@ class BatchSolver:
         self.vgar = _wp(vgar, int, d)
         self.target_y = _wp(x[:, 1], float, d)
         self.attached = _wp(np.concatenate([c.attached for c in cloths]).astype(np.int32), int, d)
-        self.con_ij = _wp(np.concatenate(ij).astype(np.int32) if ij else np.zeros((0, 2), np.int32), wp.vec2i, d)
+        self.con_ij = _wp(con_ij.astype(np.int32), wp.vec2i, d)
         self.con_rest = _wp(np.concatenate(rest) if rest else np.zeros(0), float, d)
         self.con_kind = _wp(np.concatenate(kind).astype(np.int32) if kind else np.zeros(0, np.int32), int, d)
         self.lam = wp.zeros(len(self.con_rest), dtype=float, device=d)
