@@ -500,8 +500,9 @@ def test_grouped_colours_drape_as_one_launch_per_colour(mean_all, skirt_and_shir
 
 def test_a_sewn_corner_closes_as_one_point():
     # four vertices joined by a chain of three stitches (two collar ends and two torso fronts at a
-    # centre front): once sewn they move together to their mass-weighted centroid; while the seams
-    # close, each stitch is projected in turn (rate-limited), which leaves the chain open
+    # centre front): once sewn they move together to their mass-weighted centroid (to a vertex of
+    # infinite mass, if one is); while the seams close, each stitch is projected in turn
+    # (rate-limited), which leaves the chain open
     import warp as wp
 
     from gslc.sim import kernels as K
@@ -509,14 +510,12 @@ def test_a_sewn_corner_closes_as_one_point():
 
     ij = np.array([[0, 1], [4, 5], [2, 3], [1, 2]])  # colour order: two pairs, a lone stitch, then the chain's link
     x0 = np.array([[-1.0, 0, 0], [0, 0.5, 0], [0.2, -0.5, 0], [1.0, 0, 0], [5.0, 0, 0], [6.0, 0, 0]])
-    inv_mass = np.array([1.0, 2.0, 1.0, 1.0, 1.0, 1.0])
     # the chain 0-1-2-3 (constraints 0, 3, 2) is one group, the lone stitch 4-5 another
     group_start, order, vertex_start, vertices = stitch_groups(ij, 0, 4)
     assert sorted(order[group_start[k]:group_start[k + 1]].tolist() for k in range(2)) == [[0, 2, 3], [1]]
-    expected = (x0[:4] / inv_mass[:4, None]).sum(axis=0) / (1.0 / inv_mass[:4]).sum()
-    for closing in (0, 1):
+
+    def stitched(closing, inv_mass):
         x = wp.array(x0, dtype=wp.vec3, device="cpu")
-        arrays = [wp.array(a, dtype=int, device="cpu") for a in (group_start, order, vertex_start, vertices)]
         con = K.Distances()
         con.ij, con.rest = wp.array(ij.astype(np.int32), dtype=wp.vec2i, device="cpu"), wp.zeros(4, dtype=float, device="cpu")
         con.kind, con.lam = wp.full(4, 2, dtype=int, device="cpu"), wp.zeros(4, dtype=float, device="cpu")
@@ -526,14 +525,21 @@ def test_a_sewn_corner_closes_as_one_point():
         con.stretch_compliance, con.compress_compliance, con.bend_compliance, con.stitch_compliance = 1e-8, 2e-7, 2e-5, 0.0
         con.via, con.via_on = wp.zeros(4, dtype=wp.vec3, device="cpu"), wp.zeros(4, dtype=int, device="cpu")
         con.max_step, con.dt = 0.1, 1 / 600
+        arrays = [wp.array(a, dtype=int, device="cpu") for a in (group_start, order, vertex_start, vertices)]
         wp.launch(K.solve_stitches, 2, arrays + [1, con], device="cpu")
-        out = x.numpy()
-        if closing:  # each projection closes a pair by 0.1 cm at most
-            np.testing.assert_allclose(out[4:, 0], [5.05, 5.95], atol=1e-5)
-            assert np.linalg.norm(out[0] - out[1]) > 0.5
-        else:  # a lone stitch: its pair meets (to the fabric's compliance); the corner: one point
-            np.testing.assert_allclose(out[4:, 0], [5.5, 5.5], atol=2e-3)
-            np.testing.assert_allclose(out[:4], np.tile(expected, (4, 1)), atol=1e-5)
+        return x.numpy()
+
+    inv_mass = np.array([1.0, 2.0, 1.0, 1.0, 1.0, 1.0])
+    out = stitched(0, inv_mass)
+    np.testing.assert_allclose(out[4:, 0], [5.5, 5.5], atol=2e-3)  # a lone stitch: its pair meets (to the compliance)
+    centroid = (x0[:4] / inv_mass[:4, None]).sum(axis=0) / (1.0 / inv_mass[:4]).sum()
+    np.testing.assert_allclose(out[:4], np.tile(centroid, (4, 1)), atol=1e-5)
+    pinned = inv_mass.copy()
+    pinned[2] = 0.0
+    np.testing.assert_allclose(stitched(0, pinned)[:4], np.tile(x0[2], (4, 1)), atol=1e-6)
+    out = stitched(1, inv_mass)  # while closing: each projection closes a pair by 0.1 cm at most
+    np.testing.assert_allclose(out[4:, 0], [5.05, 5.95], atol=1e-5)
+    assert np.linalg.norm(out[0] - out[1]) > 0.5
 
 
 def test_sewn_corners_close_a_collar_on_two_torso_fronts(mean_all, shared_dir):

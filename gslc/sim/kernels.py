@@ -156,18 +156,24 @@ def solve_stitches(group_start: wp.array[int], order: wp.array[int], vertex_star
         if con.via_on[order[q]] != 0:
             corner = False
     if corner:
+        # the centroid weighted by mass; a vertex of infinite mass (inv_mass 0) is where it is
         total = wp.vec3(0.0)
         mass = float(0.0)
+        pinned = int(0)
+        point = wp.vec3(0.0)
         for q in range(vertex_start[t], vertex_start[t + 1]):
             w = con.inv_mass[vertices[q]]
             if w > 0.0:
                 total = total + con.x[vertices[q]] / w
                 mass = mass + 1.0 / w
-        if mass > 0.0:
-            centroid = total / mass
-            for q in range(vertex_start[t], vertex_start[t + 1]):
-                if con.inv_mass[vertices[q]] > 0.0:
-                    con.x[vertices[q]] = centroid
+            elif pinned == 0:
+                pinned = 1
+                point = con.x[vertices[q]]
+        if pinned == 0:
+            point = total / mass  # mass > 0: a group has vertices, and none of them is pinned
+        for q in range(vertex_start[t], vertex_start[t + 1]):
+            if con.inv_mass[vertices[q]] > 0.0:
+                con.x[vertices[q]] = point
         return
     for q in range(a, b):
         project_distance(order[q], con)
