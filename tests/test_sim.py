@@ -849,6 +849,30 @@ def test_island_below_a_sheet_moves_back_up_through_it():
                                atol=1e-6)
 
 
+def test_untangling_gives_up_on_a_garment_it_does_not_help():
+    # with 1 cm of reach the fin stays crossed (test below): once the last `untangle_patience`
+    # analyses find no fewer crossing edges than the one before them, the garment is left alone
+    # (no more analyses, nothing moving); with all the patience in the world it is analysed on
+    from gslc.sim.solver import BatchSolver
+
+    cloth = build_cloth(crossed_sheets(res=2.0), ())
+    analysed = {}
+    for patience in (3, 10_000):
+        cfg = SimConfig(untangle_frames=5, untangle_reach=1.0, untangle_min_crossings=1, untangle_patience=patience)
+        solver = BatchSolver([cloth], box_body(), cfg, "cpu")
+        calls = []
+        untangle = solver.untangle
+        solver.untangle = lambda garments: (calls.append(solver.states[0].frames), untangle(garments))
+        solver.run(max_frames=80)
+        analysed[patience] = calls
+        state = solver.states[0]
+        assert state.untangle_done == (patience == 3)
+        if state.untangle_done:
+            assert not solver.untangle_dir.numpy().any() and not solver.untangling.numpy().any()
+    assert analysed[10_000] == list(range(5, 80, 5))  # every 5 frames until the last (80: it ends there)
+    assert len(analysed[3]) < len(analysed[10_000])
+
+
 def test_untangling_never_moves_cloth_into_the_body():
     # one untangling step: a vertex 0.35 cm above its body plane sent 0.1 cm down would end within
     # the body's thickness (0.3): it stops untangling for good and stays; one sent up moves; one

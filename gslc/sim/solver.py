@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import warp as wp
@@ -48,6 +48,10 @@ class GarmentState:
     detail: str = ""
     started: float | None = None  # wall clock when the garment entered its first solve
     time_s: float = 0.0  # wall clock from then to its finish
+    # untangling: the crossing counts of its last analyses since sewing ended, and whether it has
+    # given up on this garment (SimConfig.untangle_patience)
+    crossing_counts: list = field(default_factory=list)
+    untangle_done: bool = False
 
 
 # per-vertex arrays that carry a garment's motion from one frame to the next: what a garment moved
@@ -418,7 +422,7 @@ class BatchSolver:
                 self._upload()
             if cfg.untangle_frames > 0 and cfg.self_collision:
                 due = [g for g, s in enumerate(self.states)
-                       if self.h_active[g] and s.frames % cfg.untangle_frames == 0]
+                       if self.h_active[g] and s.frames % cfg.untangle_frames == 0 and not s.untangle_done]
                 if due:
                     self.untangle(due)
             if progress is not None:
@@ -493,9 +497,9 @@ class BatchSolver:
         c = self.cloths[g]
         return torn_edges(self.x.numpy()[a:b], c.edges, c.edge_rest, self.cfg) <= self.cfg.explosion_edges * len(c.edges)
 
-    def crossings(self, garments) -> np.ndarray:
-        """kernels.self_crossings over these garments' edges (BVHs refitted first): for each edge
-        of the batch, the triangle it crosses or -1 (-1 for the other garments' edges too)."""
+    def _find_crossings(self, garments):
+        """kernels.self_crossings over these garments' edges (BVHs refitted first) into edge_face:
+        for each of their edges the triangle it crosses or -1."""
         self.refit(garments)
         wanted = np.zeros(len(self.cloths), np.int32)
         wanted[list(garments)] = 1
@@ -503,33 +507,47 @@ class BatchSolver:
         wp.launch(K.self_crossings, self.edges.shape[0],
                   [self.edges, self.x, self.vgar, self.wanted, self.cloth_ids, self.face_start,
                    self.tri, self.partner_offsets, self.partners, self.edge_face], device=self.device)
+
+    def crossings(self, garments) -> np.ndarray:
+        """For each edge of the batch, the triangle it crosses or -1 (-1 for the edges of garments
+        not asked for too)."""
+        self._find_crossings(garments)
         return self.edge_face.numpy()
 
     def untangle(self, garments):
         """Give the islands these garments' self-crossings cut off their direction back
-        (gslc.sim.untangle); the other vertices of these garments stop untangling."""
-        edge_face = self.crossings(garments)
-        x = None
-        direction = self.untangle_dir.numpy()
-        changed = False
+        (gslc.sim.untangle); the other vertices of these garments stop untangling. Once sewn, a
+        garment whose last `untangle_patience` analyses found no fewer crossing edges than the one
+        before them is left alone from then on: the analysis costs host time every few frames, and
+        a garment it has not helped by then (large tiered skirts: thousands of crossing edges,
+        never fewer) it does not help later; while sewing, when crossings form, it goes on. Only
+        these garments' slices of the arrays travel between host and device."""
+        cfg = self.cfg
+        self._find_crossings(garments)
         for g in garments:
-            a, b = self.starts[g], self.starts[g + 1]
-            crossed = edge_face[self.edge_starts[g]:self.edge_starts[g + 1]]
-            if (crossed >= 0).sum() < self.cfg.untangle_min_crossings:
-                if direction[a:b].any():
-                    direction[a:b], changed = 0.0, True
-                continue
-            c = self.cloths[g]
-            local = np.where(crossed >= 0, crossed - self.face_starts[g], -1)
-            if g not in self.islands:
-                self.islands[g] = Islands(c.n_vertices, c.edges, c.panel)
-            x = self.x.numpy() if x is None else x
-            direction[a:b] = self.islands[g].directions(x[a:b], local, c.faces)
-            changed = True
-        if changed:
-            direction[self.reach_left.numpy() <= 0.0] = 0.0
-            self.untangle_dir.assign(direction)
-            self.untangling.assign(direction.any(axis=1).astype(np.int32))
+            a, b = int(self.starts[g]), int(self.starts[g + 1])  # Python ints: a Warp slice's pointer arithmetic
+            s = self.states[g]
+            crossed = self.edge_face[int(self.edge_starts[g]):int(self.edge_starts[g + 1])].numpy()
+            n_crossed = int((crossed >= 0).sum())
+            if s.phase != "closing":
+                s.crossing_counts = (s.crossing_counts + [n_crossed])[-(cfg.untangle_patience + 1):]
+                s.untangle_done = (len(s.crossing_counts) > cfg.untangle_patience
+                                   and min(s.crossing_counts[1:]) >= s.crossing_counts[0])
+            if n_crossed < cfg.untangle_min_crossings or s.untangle_done:
+                direction = None
+            else:
+                c = self.cloths[g]
+                if g not in self.islands:
+                    self.islands[g] = Islands(c.n_vertices, c.edges, c.panel)
+                local = np.where(crossed >= 0, crossed - self.face_starts[g], -1)
+                direction = self.islands[g].directions(self.x[a:b].numpy(), local, c.faces).astype(np.float32)
+                direction[self.reach_left[a:b].numpy() <= 0.0] = 0.0
+            if direction is None:
+                if not self.untangle_dir[a:b].numpy().any():
+                    continue  # nothing moving, nothing to stop
+                direction = np.zeros((b - a, 3), np.float32)
+            self.untangle_dir[a:b].assign(direction)
+            self.untangling[a:b].assign(direction.any(axis=1).astype(np.int32))
 
     # ------------------------------------------------------------ measurements
     def measure(self, garments: list[int] | None = None) -> list[dict]:
