@@ -62,8 +62,9 @@ def add_drape_arguments(p, *, device: bool = True, batch: bool = True) -> None:
                         "dynamics, 9.81 cm/s², as its simulator runs them)")
     p.add_argument("--untangle", action="store_true",
                    help="move cloth that crossed itself back through every 5 frames, never into the body "
-                        "(gslc.sim.untangle; off by default: on the shared garments it drapes one more of 164 "
-                        "at 60 %% of the batched throughput, docs/simulation.md, Untangling)")
+                        "(gslc.sim.untangle; off by default: on the shared garments it draped one more of 164 "
+                        "at 60 %% of the batched throughput, before it learnt to leave alone the garments it does "
+                        "not help; docs/simulation.md, Untangling)")
 
 
 def drape_settings(args):
