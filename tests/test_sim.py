@@ -852,12 +852,13 @@ def test_island_below_a_sheet_moves_back_up_through_it():
 def test_untangling_gives_up_on_a_garment_it_does_not_help():
     # with 1 cm of reach the fin stays crossed (test below): once the last `untangle_patience`
     # analyses find no fewer crossing edges than the one before them, the garment is left alone
-    # (no more analyses, nothing moving); with all the patience in the world it is analysed on
+    # (no more analyses, nothing moving); with all the patience in the world it is analysed on;
+    # patience 0 never gives up
     from gslc.sim.solver import BatchSolver
 
     cloth = build_cloth(crossed_sheets(res=2.0), ())
     analysed = {}
-    for patience in (3, 10_000):
+    for patience in (3, 10_000, 0):
         cfg = SimConfig(untangle_frames=5, untangle_reach=1.0, untangle_min_crossings=1, untangle_patience=patience)
         solver = BatchSolver([cloth], box_body(), cfg, "cpu")
         calls = []
@@ -870,31 +871,38 @@ def test_untangling_gives_up_on_a_garment_it_does_not_help():
         if state.untangle_done:
             assert not solver.untangle_dir.numpy().any() and not solver.untangling.numpy().any()
     assert analysed[10_000] == list(range(5, 80, 5))  # every 5 frames until the last (80: it ends there)
-    assert len(analysed[3]) < len(analysed[10_000])
+    assert len(analysed[3]) < len(analysed[10_000]) == len(analysed[0])
+    # analyses with too few crossing edges to untangle count for nothing: never given up, so
+    # crossings that form later (attachments released, say) are still untangled
+    cfg = SimConfig(untangle_frames=5, untangle_reach=1.0, untangle_min_crossings=10_000, untangle_patience=3)
+    solver = BatchSolver([cloth], box_body(), cfg, "cpu")
+    solver.run(max_frames=80)
+    assert not solver.states[0].untangle_done and solver.states[0].crossing_counts == []
 
 
 def test_untangling_never_moves_cloth_into_the_body():
     # one untangling step: a vertex 0.35 cm above its body plane sent 0.1 cm down would end within
-    # the body's thickness (0.3): it stops untangling for good and stays; one sent up moves; one
-    # with no body plane near moves down
+    # the body's thickness (0.3): it stops untangling for good and stays; one sent up moves, also
+    # from 0.1 cm above (cloth rests just under the thickness); one with no body plane near moves down
     import warp as wp
 
     from gslc.sim import kernels as K
 
-    x0 = np.array([[0.0, 0.35, 0.0], [1.0, 0.35, 0.0], [2.0, 0.35, 0.0]])
+    x0 = np.array([[0.0, 0.35, 0.0], [1.0, 0.35, 0.0], [2.0, 0.35, 0.0], [3.0, 0.1, 0.0]])
     x, x_prev = (wp.array(x0, dtype=wp.vec3, device="cpu") for _ in range(2))
-    direction = wp.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0]], dtype=wp.vec3, device="cpu")
-    untangling = wp.array([1, 1, 1], dtype=int, device="cpu")
-    reach = wp.array([10.0, 10.0, 10.0], dtype=float, device="cpu")
-    near = wp.array([1, 1, 0], dtype=int, device="cpu")
-    plane_p = wp.zeros(3, dtype=wp.vec3, device="cpu")
-    plane_n = wp.array([[0.0, 1.0, 0.0]] * 3, dtype=wp.vec3, device="cpu")
-    wp.launch(K.untangle_step, 3, [x, x_prev, direction, untangling, reach, 0.1, near, plane_p, plane_n, 0.3],
+    direction = wp.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 1.0, 0.0]], dtype=wp.vec3,
+                         device="cpu")
+    untangling = wp.array([1, 1, 1, 1], dtype=int, device="cpu")
+    reach = wp.array([10.0] * 4, dtype=float, device="cpu")
+    near = wp.array([1, 1, 0, 1], dtype=int, device="cpu")
+    plane_p = wp.zeros(4, dtype=wp.vec3, device="cpu")
+    plane_n = wp.array([[0.0, 1.0, 0.0]] * 4, dtype=wp.vec3, device="cpu")
+    wp.launch(K.untangle_step, 4, [x, x_prev, direction, untangling, reach, 0.1, near, plane_p, plane_n, 0.3],
               device="cpu")
-    np.testing.assert_allclose(x.numpy()[:, 1], [0.35, 0.45, 0.25], atol=1e-6)
-    np.testing.assert_allclose(x_prev.numpy()[:, 1], [0.35, 0.45, 0.25], atol=1e-6)  # a shift: no velocity
-    assert untangling.numpy().tolist() == [0, 1, 1]
-    np.testing.assert_allclose(reach.numpy(), [0.0, 9.9, 9.9], atol=1e-6)
+    np.testing.assert_allclose(x.numpy()[:, 1], [0.35, 0.45, 0.25, 0.2], atol=1e-6)
+    np.testing.assert_allclose(x_prev.numpy()[:, 1], [0.35, 0.45, 0.25, 0.2], atol=1e-6)  # a shift: no velocity
+    assert untangling.numpy().tolist() == [0, 1, 1, 1]
+    np.testing.assert_allclose(reach.numpy(), [0.0, 9.9, 9.9, 9.9], atol=1e-6)
 
 
 @pytest.mark.parametrize("frames, reach, freed", [(0, 10.0, False), (5, 10.0, True), (5, 1.0, False)])

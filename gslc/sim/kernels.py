@@ -638,8 +638,9 @@ def untangle_step(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], direction: wp
     position alike: a shift, no velocity (gslc.sim.untangle). A vertex moves at most its
     `reach_left` in all: a piece that stays cut off (held by a seam, say) would otherwise be
     dragged on at the untangling speed for ever and tear its seams (metres apart, on the GPU).
-    Nor does it move into the body: a vertex whose step would end within `thickness` of its body
-    plane (body_planes) stops untangling for good (its reach spent). Without that, sleeve pieces
+    Nor does it move into the body: a vertex whose step goes towards its body plane (body_planes)
+    and would end within `thickness` of it stops untangling for good (its reach spent); one moving
+    away goes on, however close it is (cloth rests just under the thickness). Without that, sleeve pieces
     moved back through the layer they crossed went on into the arm and tore their seams open
     2–8 cm (H200, 2026-12-21: rand_L3B8Q4G92H, rand_32U5CXUHGK, rand_U1I21PGPP4 with cloth 4–7 cm
     inside the arm)."""
@@ -647,7 +648,8 @@ def untangle_step(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], direction: wp
     if untangling[i] == 0:
         return
     s = wp.min(step, reach_left[i])
-    if near[i] != 0 and wp.dot(x[i] + direction[i] * s - plane_p[i], plane_n[i]) < thickness:
+    if (near[i] != 0 and wp.dot(direction[i], plane_n[i]) < 0.0
+            and wp.dot(x[i] + direction[i] * s - plane_p[i], plane_n[i]) < thickness):
         reach_left[i] = 0.0
         untangling[i] = 0
         direction[i] = wp.vec3(0.0)

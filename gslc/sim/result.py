@@ -93,9 +93,10 @@ class SimConfig:
     # (half the H100 pass's successes end with 3 or fewer, GarmentCode allows 300), and each
     # untangling costs ~30 ms of host time per 20k-vertex garment
     untangle_min_crossings: int = 30
-    # once sewn, a garment whose last this-many analyses found no fewer crossing edges than the one
-    # before them is left alone from then on (untangling has not helped it; the analysis costs host
-    # time every untangle_frames frames)
+    # once sewn, a garment whose last this-many analyses, each with at least untangle_min_crossings
+    # crossing edges, found no fewer than the one before them is left alone from then on
+    # (untangling has not helped it; the analysis costs host time every untangle_frames frames); 0:
+    # never
     untangle_patience: int = 10
     self_filter_edges: float = 3.0  # same-panel cloth this many mean edge lengths apart in the pattern never collides
     friction: float = 0.5  # GarmentCode body_friction

@@ -517,8 +517,9 @@ class BatchSolver:
     def untangle(self, garments):
         """Give the islands these garments' self-crossings cut off their direction back
         (gslc.sim.untangle); the other vertices of these garments stop untangling. Once sewn, a
-        garment whose last `untangle_patience` analyses found no fewer crossing edges than the one
-        before them is left alone from then on: the analysis costs host time every few frames, and
+        garment whose last `untangle_patience` analyses, all with something to untangle (at least
+        `untangle_min_crossings` crossing edges), found no fewer than the one before them is left
+        alone from then on: the analysis costs host time every few frames, and
         a garment it has not helped by then (large tiered skirts: thousands of crossing edges,
         never fewer) it does not help later; while sewing, when crossings form, it goes on. Only
         these garments' slices of the arrays travel between host and device."""
@@ -529,7 +530,9 @@ class BatchSolver:
             s = self.states[g]
             crossed = self.edge_face[int(self.edge_starts[g]):int(self.edge_starts[g + 1])].numpy()
             n_crossed = int((crossed >= 0).sum())
-            if s.phase != "closing":
+            if n_crossed < cfg.untangle_min_crossings:
+                s.crossing_counts = []  # nothing to untangle: a window starts with the next crossings
+            elif s.phase != "closing" and cfg.untangle_patience > 0:
                 s.crossing_counts = (s.crossing_counts + [n_crossed])[-(cfg.untangle_patience + 1):]
                 s.untangle_done = (len(s.crossing_counts) > cfg.untangle_patience
                                    and min(s.crossing_counts[1:]) >= s.crossing_counts[0])
