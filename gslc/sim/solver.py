@@ -96,7 +96,7 @@ def _csr(labels: np.ndarray, base: int = 0):
             (base + np.argsort(labels, kind="stable")).astype(np.int32))
 
 
-def grouped_tail(ij: np.ndarray, offsets, lo: int, hi: int, max_group: int = MAX_GROUP):
+def grouped_tail(ij: np.ndarray, offsets, lo: int, hi: int, max_group: int):
     """(first, group_start, order): colours lo..first-1 launch one by one, colours first..hi-1
     together as groups (CSR: group_start over `order`, constraint indices, each group's in colour
     order); first == hi when fewer than two colours group."""
@@ -519,10 +519,10 @@ class BatchSolver:
         (gslc.sim.untangle); the other vertices of these garments stop untangling. Once sewn, a
         garment whose last `untangle_patience` analyses, all with something to untangle (at least
         `untangle_min_crossings` crossing edges), found no fewer than the one before them is left
-        alone from then on: the analysis costs host time every few frames, and
-        a garment it has not helped by then (large tiered skirts: thousands of crossing edges,
-        never fewer) it does not help later; while sewing, when crossings form, it goes on. Only
-        these garments' slices of the arrays travel between host and device."""
+        alone from then on: the analysis costs host time every few frames, and a garment it has not
+        helped by then (large tiered skirts: thousands of crossing edges, never fewer) it does not
+        help later; while sewing, when crossings form, it goes on. Only these garments' slices of
+        the arrays travel between host and device."""
         cfg = self.cfg
         self._find_crossings(garments)
         for g in garments:
