@@ -13,7 +13,7 @@ from hypothesis import given, settings, strategies as st
 
 from gslc import geometry
 from gslc.codec.fidelity import TOKEN_RE, count_tokens
-from gslc.dataset.tokens import GPT2_PATTERN, QWEN2_PATTERN, TokenCounter, ascii_regex
+from gslc.dataset.tokens import GPT2_PATTERN, LLAMA3_PATTERN, QWEN2_PATTERN, TokenCounter, ascii_regex
 from gslc.document import _curve_samples, compact_by_characters, compact_text, print_gsl
 from gslc.ir import Line
 from gslc.testing import garments
@@ -59,7 +59,6 @@ def test_printed_samples_are_geometry_samples_and_counts_hold_for_any_label(g, l
 
 
 EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples").glob("*.gsl.json"))
-LLAMA3_PATTERN = QWEN2_PATTERN.replace(r"|\p{N}|", r"|\p{N}{1,3}|")
 
 
 def _tokenizer(path: Path, pre: str, normalizer: str | None = "NFC", post: str | None = None,
@@ -92,10 +91,14 @@ def _tokenizer(path: Path, pre: str, normalizer: str | None = "NFC", post: str |
     return path
 
 
-# the tokenizers a fast count is for (Qwen2/3's, GPT-2's, Llama 3's splits; special tokens added
-# by a template; added tokens that occur in GSL) and some it is not for
+# the tokenizers a fast count is for (Qwen2/3's, GPT-2's, Llama 3's splits, and one no model uses
+# whose digits bound pieces too, but which is not a known pattern; special tokens added by a
+# template; added tokens that occur in GSL) and some it is not for
 FAST = {"qwen2": dict(pre=QWEN2_PATTERN, post="byte-level"), "gpt2": dict(pre="gpt2", normalizer=None, added=('"name"',)),
-        "llama3": dict(pre=LLAMA3_PATTERN, post="template", added=("<|im_start|>",))}
+        "llama3": dict(pre=LLAMA3_PATTERN, post="template", added=("<|im_start|>",)),
+        "digit-runs": dict(pre=QWEN2_PATTERN.replace(r"|\p{N}|", r"|\p{N}+|"))}
+# those counted by digit runs (tokens._DIGITS_A_PIECE), and the most digits a piece has
+BY_DIGITS = {"qwen2": 1, "llama3": 3}
 SLOW = {"single-word": dict(pre="single-word"), "lowercase": dict(pre=QWEN2_PATTERN, normalizer="lowercase"),
         "whitespace": dict(pre="whitespace"), "lookbehind": dict(pre=r"(?<=\d+)\.|[^.]+|\."),
         "truncated": dict(pre=QWEN2_PATTERN, truncate=50)}
@@ -120,7 +123,7 @@ def test_token_counter_is_fast_for_regex_byte_level_tokenizers_only(counters):
             for text in (f.read_text(), compact_text(f.read_text())):
                 assert c.count(text) == len(tk.encode(text).ids), name
                 # counted without encode where the tokenizer allows (gpt2's added token is in the text)
-                assert (c.fast and c._fast_count(text) is not None) == (name in ("qwen2", "llama3")), name
+                assert (c.fast and c._fast_count(text) is not None) == (name in ("qwen2", "llama3", "digit-runs")), name
 
 
 @settings(max_examples=60)
@@ -130,6 +133,35 @@ def test_token_counter_is_fast_for_regex_byte_level_tokenizers_only(counters):
 def test_token_counter_counts_what_encode_counts(counters, text):
     for name, (c, tk) in counters.items():
         assert c.count(text) == len(tk.encode(text).ids), (name, text)
+
+
+# texts of the accepted alphabet that stress the digit runs: runs of 1-7 digits, spaces and
+# newlines (indentation) before and after them, a text ending in spaces, starting with a digit,
+# all digits, none
+DIGIT_TEXTS = st.lists(st.sampled_from(["0", "7", "12", "345", "6789", "1234567", " ", "  ", "   ", "\n", " \n",
+                                        "\n      ", ".", "-", ", ", "], [", "'s", "ab", "_x", '"', "\n}"]),
+                       max_size=40).map("".join)
+DIGIT_EXAMPLES = ["", "7", "1234567", "0000000000", "   ", "\n      0", "\n      ", "a 1  ", "12 \n 3", "9\n\n  ",
+                  " 12.50, -3.0\n  ", "[[0.00, 1.5]]", "ab'12's  \n\n7"]
+
+
+def test_token_counter_counts_by_digit_runs_for_qwen2_and_llama3_only(counters):
+    assert {name: c._digits_a_piece for name, (c, _) in counters.items() if c._digits_a_piece} == BY_DIGITS
+    # why GPT-2's split is not one: its pieces take the space before a number (and the digit-runs
+    # one, whose runs do bound pieces, is no pattern a proof was written for)
+    assert ascii_regex(GPT2_PATTERN).findall("a 12\n 3") == ["a", " 12", "\n", " 3"]
+    for name in BY_DIGITS:
+        c, tk = counters[name]
+        for text in DIGIT_EXAMPLES:
+            assert c._fast_count(text) == len(tk.encode(text).ids), (name, text)
+
+
+@settings(max_examples=200)
+@given(DIGIT_TEXTS)
+def test_token_counts_by_digit_runs_are_encodes(counters, text):
+    for name in (*BY_DIGITS, "digit-runs"):
+        c, tk = counters[name]
+        assert c._fast_count(text) == len(tk.encode(text).ids), (name, text)
 
 
 @settings(max_examples=20)

@@ -10,20 +10,40 @@ text of printable ASCII and newlines — any document gslc prints, unless a name
 counted here instead, exactly: NFC/NFD/NFKC/NFKD leave ASCII unchanged; the split regex, whose
 \\p{L} and \\p{N} mean [A-Za-z] and [0-9] on that alphabet, is run by Python's `re`; each distinct
 piece's byte-level form is tokenized once by the tokenizer's own BPE model and its count kept (a
-dataset's pieces repeat: a few hundred distinct ones). Anything else — another normalizer,
-pre-tokenizer or model, truncation or padding, a text holding an added token, other characters,
-a regex construct not known to mean the same in both engines — is counted by encode itself.
+dataset's pieces repeat: a few hundred distinct ones). Under Qwen2's and Llama 3's splits a text
+is cut at its digits instead (str methods; see _DIGITS_A_PIECE), and the regex splits each
+distinct stretch between two digits once. Anything else — another normalizer, pre-tokenizer or
+model, truncation or padding, a text holding an added token, other characters, a regex construct
+not known to mean the same in both engines — is counted by encode itself.
 """
 from __future__ import annotations
 
 import json
 import re
+from collections import Counter
 from functools import lru_cache
+from operator import mul
 
 # tokenizers' ByteLevel(use_regex=True) pattern (GPT-2's)
 GPT2_PATTERN = r"'s|'t|'re|'ve|'m|'ll|'d| ?\p{L}+| ?\p{N}+| ?[^\s\p{L}\p{N}]+|\s+(?!\S)|\s+"
 # Qwen2's split (transformers' Qwen2Converter; Qwen2.5 and Qwen3 keep it): the benchmark's and tests'
 QWEN2_PATTERN = r"""(?i:'s|'t|'re|'ve|'m|'ll|'d)|[^\r\n\p{L}\p{N}]?\p{L}+|\p{N}| ?[^\s\p{L}\p{N}]+[\r\n]*|\s*[\r\n]+|\s+(?!\S)|\s+"""
+# Llama 3's (tiktoken's cl100k_base): Qwen2's with digits in threes
+LLAMA3_PATTERN = QWEN2_PATTERN.replace(r"|\p{N}|", r"|\p{N}{1,3}|")
+# The splits whose pieces can be found from a text's digits, and the most digits a piece has. On
+# the accepted alphabet, in these two patterns: \p{N} (\p{N}{1,3}) is the only alternative that
+# can match at a digit (every other begins with a quote, a letter, [^\r\n\p{L}\p{N}],
+# [^\s\p{L}\p{N}] or \s); no other can go on into a digit (all its classes exclude [0-9]); and
+# \p{N}{1,3} cannot go on past its run. So a digit run starts and ends pieces, and the scan after it
+# starts afresh: nothing looks behind, and the one lookahead, \s+(?!\S), sees only the character
+# after, which any digit is alike to (\S). The pieces of a stretch between two digits are then those
+# of the stretch + "0" but the last ("0"), the last stretch's are its own, and a digit run's are its
+# own (for Qwen2 one a digit). GPT-2's ` ?\p{N}+` puts the space before a number in its piece: not
+# such a split. A pattern goes here only with its own such argument, by its exact string.
+_DIGITS_A_PIECE = {QWEN2_PATTERN: 1, LLAMA3_PATTERN: 3}
+_DIGITS = "0123456789"
+_DIGIT_RUN = re.compile("[0-9]+")
+_DIGITS_TO_0 = str.maketrans(_DIGITS, "0" * 10)
 _IDENTITY_ON_ASCII = {"NFC", "NFD", "NFKC", "NFKD"}
 _ESCAPE_CLASSES = {"p{L}": ("A-Za-z", "[A-Za-z]"), "p{N}": ("0-9", "[0-9]")}
 _KEPT_ESCAPES = set("sSdDwWrnt")
@@ -31,10 +51,10 @@ _KEPT_GROUPS = ("(?:", "(?i:", "(?=", "(?!", "(?<=", "(?<!")
 _MAX_CACHED_PIECES = 1 << 16
 # checked once per tokenizer against encode (a post-processor adding tokens another way than
 # num_special_tokens_to_add says would show here): letters, digits, a contraction, punctuation
-# runs, spaces before a word and at a line's end, a blank line; the second where the tokenizer
-# has an added token in the first
-_PROBES = ('{\n  "meta": {"name": "Left_front\'s 2", "x": [12.50, -3.0]},\n\n  "PANELS": [] \n}\n',
-           "Ab 12.5\n")
+# runs, spaces before a word, a digit and at a line's end, a blank line; the second where the
+# tokenizer has an added token in the first
+_PROBES = ('{\n  "meta": {"name": "Left_front\'s 2", "x": [12.50, -3.0,\n    7]},\n\n  "PANELS": [] \n}\n',
+           "Ab 12.5\n  7  ")
 
 
 class TokenCounter:
@@ -48,7 +68,9 @@ class TokenCounter:
         # One text a call: a batch of two goes to Rayon's threads, whose waiting cost 20-40 % more
         # CPU than the encoding (the process pool is the parallelism; see batch._worker_init)
         self._encode = getattr(self.tokenizer, "encode_batch_fast", self.tokenizer.encode_batch)
-        self._pieces = _pieces_regex(_configuration(self.tokenizer))
+        pattern = _split_pattern(_configuration(self.tokenizer))
+        self._pieces = None if pattern is None else ascii_regex(pattern)
+        self._digits_a_piece = _DIGITS_A_PIECE.get(pattern)
         self._special = self.tokenizer.num_special_tokens_to_add(False)
         # encode splits a text at its added tokens first (Qwen's <|im_start|>, ...): such a text is encode's
         self._added = tuple(t.content for t in self.tokenizer.get_added_tokens_decoder().values())
@@ -58,7 +80,10 @@ class TokenCounter:
             ascii_chars = "".join(map(chr, range(0x20, 0x7f))) + "\n"
             byte_level = pre_tokenizers.ByteLevel(add_prefix_space=False, use_regex=False)
             (mapped, _), = byte_level.pre_tokenize_str(ascii_chars)
-            self._piece_counts = _PieceCounts(self.tokenizer.model, str.maketrans(ascii_chars, mapped))
+            bpe, to_bytes = self.tokenizer.model, str.maketrans(ascii_chars, mapped)
+            self._piece_counts = _Memo(lambda piece: len(bpe.tokenize(piece.translate(to_bytes))))
+            self._stretch_counts = _Memo(self._before_digit)  # (a stretch: the text between two digits)
+            self._run_counts = _Memo(self._pieces_count)  # (a digit run)
             probes = [(n, p) for p in _PROBES if (n := self._fast_count(p)) is not None]
             if not probes or any(n != len(self._encode([p])[0]) for n, p in probes):
                 self._pieces = None
@@ -79,25 +104,55 @@ class TokenCounter:
             return None
         if any(map(text.__contains__, self._added)):
             return None
+        for memo in (self._piece_counts, self._stretch_counts, self._run_counts):
+            if len(memo) > _MAX_CACHED_PIECES:
+                memo.clear()
+        n = self._pieces_count(text) if self._digits_a_piece is None else self._count_by_digits(text)
+        return None if n is None else self._special + n
+
+    def _pieces_count(self, text: str) -> int | None:
+        """The tokens of the split's pieces of `text`, or None where encode is to count it."""
         pieces = self._pieces.findall(text)
         # characters between the pieces (a pattern that does not cover the text; encode's
         # "isolated" split keeps them as pieces of their own) or an empty piece: encode counts it
         if len("".join(pieces)) != len(text) or "" in pieces:
             return None
-        if len(self._piece_counts) > _MAX_CACHED_PIECES:
-            self._piece_counts.clear()
-        return self._special + sum(map(self._piece_counts.__getitem__, pieces))
+        return sum(map(self._piece_counts.__getitem__, pieces))
+
+    def _count_by_digits(self, text: str) -> int | None:
+        """_pieces_count(text) where digits bound pieces (_DIGITS_A_PIECE), from the text split at
+        every digit by C-speed str methods: each distinct stretch between two digits is split
+        once, and a digit run's pieces are its own."""
+        stretches = text.translate(_DIGITS_TO_0).split("0")
+        if self._digits_a_piece == 1:
+            digits = sum(text.count(d) * self._piece_counts[d] for d in _DIGITS)
+        else:
+            digits = _total(Counter(_DIGIT_RUN.findall(text)), self._run_counts)
+        last = self._pieces_count(stretches.pop())  # the stretch the text's end follows
+        counts = (digits, last, _total(Counter(stretches), self._stretch_counts))
+        return None if None in counts else sum(counts)
+
+    def _before_digit(self, stretch: str) -> int | None:
+        """The tokens of `stretch`'s pieces where a digit follows it: those of stretch + "0" but "0"."""
+        n = self._pieces_count(stretch + "0")
+        return None if n is None else n - self._piece_counts["0"]
 
 
-class _PieceCounts(dict):
-    """piece → the number of tokens the BPE model makes of its byte-level form, asked once."""
+def _total(counts: Counter, memo: dict) -> int | None:
+    """The sum of each key's memo[key] times its count, or None where one is None."""
+    each = list(map(memo.__getitem__, counts))
+    return None if None in each else sum(map(mul, counts.values(), each))
 
-    def __init__(self, bpe, byte_level: dict):
+
+class _Memo(dict):
+    """key → count(key), asked once."""
+
+    def __init__(self, count):
         super().__init__()
-        self._bpe, self._byte_level = bpe, byte_level
+        self._count = count
 
-    def __missing__(self, piece: str) -> int:
-        n = self[piece] = len(self._bpe.tokenize(piece.translate(self._byte_level)))
+    def __missing__(self, key: str):
+        n = self[key] = self._count(key)
         return n
 
 
@@ -112,9 +167,9 @@ def _configuration(tk) -> dict:
                 model=dict(type=type(tk.model).__name__, dropout=getattr(tk.model, "dropout", None)))
 
 
-def _pieces_regex(config: dict) -> re.Pattern | None:
-    """The pre-tokenizer's split as a Python regex for the accepted alphabet, or None where this
-    tokenizer is not one a fast count is exact for."""
+def _split_pattern(config: dict) -> str | None:
+    """The pre-tokenizer's split regex (Oniguruma's), or None where this tokenizer is not one a
+    fast count is exact for."""
     if config.get("truncation") is not None or config.get("padding") is not None:
         return None
     model = config.get("model") or {}
@@ -127,18 +182,16 @@ def _pieces_regex(config: dict) -> re.Pattern | None:
         return None
     pre = config.get("pre_tokenizer") or {}
     if pre.get("type") == "ByteLevel" and pre.get("use_regex", True) and not pre.get("add_prefix_space", True):
-        pattern = GPT2_PATTERN
-    elif pre.get("type") == "Sequence" and len(pre.get("pretokenizers", [])) == 2:
+        return GPT2_PATTERN
+    if pre.get("type") == "Sequence" and len(pre.get("pretokenizers", [])) == 2:
         split, byte_level = pre["pretokenizers"]
         if not (split.get("type") == "Split" and split.get("behavior") == "Isolated" and not split.get("invert")
                 and isinstance(split.get("pattern"), dict) and isinstance(split["pattern"].get("Regex"), str)
                 and byte_level.get("type") == "ByteLevel" and byte_level.get("use_regex") is False
                 and byte_level.get("add_prefix_space") is False):
             return None
-        pattern = split["pattern"]["Regex"]
-    else:
-        return None
-    return ascii_regex(pattern)
+        return split["pattern"]["Regex"]
+    return None
 
 
 @lru_cache(maxsize=16)
