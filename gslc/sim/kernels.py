@@ -330,7 +330,8 @@ def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.array[wp.uint64], fa
 
 @wp.kernel
 def self_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], tri: wp.array[int], cand: wp.array2d[int],
-                 n_cand: wp.array[int], radius: float, untangling: wp.array[int], dx: wp.array[wp.vec3]):
+                 n_cand: wp.array[int], radius: float, untangling: wp.array[int], mean: int,
+                 dx: wp.array[wp.vec3]):
     """Narrow phase, every substep: a vertex closer than `radius` to the inside of one of its
     candidate triangles is pushed out along the triangle normal (half the overlap: the triangle's
     own vertices take the other half in their turn), to the side it was on at the substep's start.
@@ -343,6 +344,7 @@ def self_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], tri: wp.array[
         return
     p = x[i]
     acc = wp.vec3(0.0)
+    pushes = float(0.0)
     for k in range(n_cand[i]):
         f = cand[i, k]
         a = tri[3 * f]
@@ -371,6 +373,9 @@ def self_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], tri: wp.array[
         pn = wp.cross(x_prev[b] - x_prev[a], x_prev[c] - x_prev[a])
         side = wp.where(wp.dot(x_prev[i] - pq, pn) < 0.0, -1.0, 1.0)
         acc = acc + nrm * (side * 0.5 * (radius - dist))
+        pushes = pushes + 1.0
+    if mean != 0 and pushes > 1.0:
+        acc = acc / pushes
     dx[i] = acc
 
 

@@ -77,6 +77,7 @@ class SimConfig:
     frame_margin: float = 1.0  # cm a vertex may move in a frame: reach of the once-a-frame broad phases
     self_thickness: float = 0.3  # cm between cloth layers
     self_collision: bool = True
+    self_contact_mean: bool = False
     self_friction: float = 0.5  # share of a contacting vertex's tangential velocity lost per substep
     # from frame late_frames on: a garment still going then hangs in place, and what keeps layered
     # skirts above the static threshold is the lower tiers jittering on each other (0.03–0.05 cm a

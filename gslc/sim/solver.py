@@ -347,7 +347,8 @@ class BatchSolver:
                                            self.attach_on], device=d)
             if cfg.self_collision:
                 wp.launch(K.self_contact, n, [self.x, self.x_prev, self.tri, self.cand, self.n_cand,
-                                              cfg.self_thickness, self.untangling, self.dx], device=d)
+                                              cfg.self_thickness, self.untangling, int(cfg.self_contact_mean),
+                                              self.dx], device=d)
                 wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, self.vgar, self.self_keep], device=d)
             if cfg.untangle_frames > 0:
                 wp.launch(K.untangle_step, n, [self.x, self.x_prev, self.untangle_dir, self.untangling,
