@@ -920,3 +920,30 @@ def test_untangling_removes_crossings_that_contact_keeps(frames, reach, freed):
         assert independent == 0
     else:
         assert independent > 5
+
+
+def test_layer_pushes_add_up_or_average():
+    """A vertex 0.05 cm above three stacked layers (a gathered tier folded under it): each layer's
+    triangle asks for half its 0.25 cm overlap, so their sum moves the vertex 0.375 cm, further
+    than the deepest overlap; with `self_contact_mean` it moves by their mean, 0.125 cm."""
+    from gslc.sim import kernels as K
+
+    tri_xy = np.array([[-1.0, -1.0], [2.0, -1.0], [-1.0, 2.0]])
+    layers = [np.c_[tri_xy, np.full(3, z)] for z in (-0.05, -0.051, -0.052)]
+    x = np.vstack([[[0.0, 0.0, 0.0]], *layers]).astype(np.float32)
+    pushes = {}
+    for mean in (0, 1):
+        dx = wp.zeros(len(x), dtype=wp.vec3, device="cpu")
+        cand = np.full((len(x), 8), -1, dtype=np.int32)
+        cand[0, :3] = [0, 1, 2]
+        n_cand = np.zeros(len(x), dtype=np.int32)
+        n_cand[0] = 3
+        xs = wp.array(x, dtype=wp.vec3, device="cpu")
+        wp.launch(K.self_contact, len(x), [xs, xs, wp.array(np.arange(1, 10, dtype=np.int32), device="cpu"),
+                                           wp.array(cand, device="cpu"), wp.array(n_cand, device="cpu"), 0.3,
+                                           wp.zeros(len(x), dtype=int, device="cpu"), mean, dx], device="cpu")
+        pushes[mean] = dx.numpy()[0]
+    overlap = 0.3 - 0.05
+    assert pushes[0][2] == pytest.approx(3 * overlap / 2, abs=2e-3) and pushes[0][2] > overlap
+    assert pushes[1][2] == pytest.approx(overlap / 2, abs=2e-3)
+    assert np.allclose(pushes[0][:2], 0) and np.allclose(pushes[1][:2], 0)

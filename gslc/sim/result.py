@@ -77,6 +77,11 @@ class SimConfig:
     frame_margin: float = 1.0  # cm a vertex may move in a frame: reach of the once-a-frame broad phases
     self_thickness: float = 0.3  # cm between cloth layers
     self_collision: bool = True
+    # a vertex within the thickness of several candidate triangles (a gathered or folded layer
+    # below it) moves by the mean of their pushes instead of their sum, which can exceed the
+    # overlap: at 3 cm on the CPU the sum kept the lower tiers of rand_YW43S001R2 swaying to
+    # frame 2,400 and the mean lets it settle by frame 668; at 1 cm on the GPU it settled no tiered
+    # skirt and drapes 150/164 against 151 (bench/RESULTS.md), so it is off
     self_contact_mean: bool = False
     self_friction: float = 0.5  # share of a contacting vertex's tangential velocity lost per substep
     # from frame late_frames on: a garment still going then hangs in place, and what keeps layered
