@@ -70,7 +70,7 @@ EOF
     #   SECOND            overrides for all 164 again (second.json), to compare two settings in one call
     #   VARIANTS          ';'-separated override sets, each run on the failures of the last batched
     #                     report (variant_K.json; VARIANT_S seconds each)
-    #   PROFILE_S (0)     bench/sim_profile.py: where one garment's frame goes
+    #   PROFILE_S (0)     bench/sim_profile.py: where one garment's frame goes (PROFILE_ARGS, e.g. --batch 82: a batch's)
     #   RENDER_S (0)      bench/render.py on the GPU's EGL (carry .gl and device/rwhl)
     #   SEQUENTIAL_S (120) one garment at a time on every third of the 164 (name order), latency median
     # pass.log holds the machine, the commit and every stage's output.
@@ -100,7 +100,7 @@ EOF
     done
     if [ "${PROFILE_S:-0}" != 0 ]; then
       PYTHONPATH=/tmp/site:. timeout "$PROFILE_S" python3 bench/sim_profile.py --device cuda --garments device/garments \
-        --body device/data/mean_all.obj --segmentation device/data/ggg_body_segmentation.json >> "$LOG" 2>&1 \
+        --body device/data/mean_all.obj --segmentation device/data/ggg_body_segmentation.json ${PROFILE_ARGS:-} >> "$LOG" 2>&1 \
         || echo "profile: exit $?" >> "$LOG"
     fi
     if [ "${RENDER_S:-0}" != 0 ]; then
