@@ -179,7 +179,10 @@ def main():
     runs = [(int(k), grouping) for k in args.iterations.split(",")] + [(cfg.iterations, 0)]
     for iterations, S.MAX_GROUP in runs:  # MAX_GROUP 0: a launch per colour (solver.grouped_tail)
         c = dataclasses.replace(cfg, iterations=iterations)
+        t = time.perf_counter()
         solver = S.BatchSolver(cloths, body, c, device)
+        sync()
+        built = (time.perf_counter() - t) * 1e3
         solver.load()
         solver.run(max_frames=args.warm)
         # every garment goes on being timed, a garment that settled within --warm frames too, and
@@ -191,9 +194,11 @@ def main():
             s.frames = top
         launches = []
         solver.graph = None
+        t = time.perf_counter()
         with wrapped(wp, "launch", lambda real, kernel, *a, **k: (launches.append(kernel.key), real(kernel, *a, **k))[1]):
             solver.frame()  # captures the graph anew, counting its launches
         sync()
+        captured = (time.perf_counter() - t) * 1e3
         graph = timed(lambda: wp.capture_launch(solver.graph), sync, args.frames)
         rows.append((f"graph replay, {iterations} sweeps a substep ({len(launches)} launches"
                      f"{'' if S.MAX_GROUP else ', a launch per colour'})", graph, graph / max(len(launches), 1) * 1e3))
@@ -204,6 +209,9 @@ def main():
                 solver.run(max_frames=solver.states[0].frames + 1)
 
             everyone = list(range(len(cloths)))
+            # once a solve: drape_many builds a solver (and its graph) at every refill of a batch
+            rows.append(("BatchSolver built, once a solve (arrays, launch plan, cloth BVHs)", built, None))
+            rows.append(("graph captured and launched, once a solve (its first frame)", captured, None))
             rows.append((f"cloth BVH refits (one a garment: {len(cloths)})", timed(solver.refit, sync, args.frames), None))
             rows.append(("statistics read back (stats.numpy)", timed(lambda: solver.stats.numpy(), sync, args.frames), None))
             rows.append(("whole frame as run() does it (frame + read back + phases)",
