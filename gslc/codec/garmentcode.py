@@ -10,6 +10,7 @@ import json
 import math
 from dataclasses import replace
 from functools import lru_cache
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -44,7 +45,8 @@ def _shown(v) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
-_REAL = (int, float)  # JSON numbers, by exact type: bool is an int subclass
+_REAL_TYPES = frozenset((int, float))  # JSON numbers, by exact type: bool is an int subclass
+_LINE = Line()  # (IR objects are immutable: every unlabelled line of a garment can be this one)
 
 
 def _number(v, what: str, path) -> float:
@@ -59,14 +61,23 @@ def _number(v, what: str, path) -> float:
     return x
 
 
-def _numbers(v, n: int, what: str, path) -> list[float]:
-    if type(v) is list and len(v) == n and all(type(x) is float or type(x) is int for x in v):
-        try:  # the usual case at once: no message or path built per number (the loop below says what is wrong)
+def _plain_numbers(v, n: int) -> list[float] | None:
+    """v as floats when it is a list of n finite JSON numbers, else None: the usual case checked
+    at once, before any message or path is built (`_numbers` says what is wrong)."""
+    if type(v) is list and len(v) == n and {*map(type, v)} <= _REAL_TYPES:
+        try:
             xs = [float(x) for x in v]
-        except OverflowError:
-            xs = None
-        if xs is not None and all(map(math.isfinite, xs)):
+        except OverflowError:  # an integer literal beyond the double range
+            return None
+        if all(map(math.isfinite, xs)):
             return xs
+    return None
+
+
+def _numbers(v, n: int, what: str, path) -> list[float]:
+    xs = _plain_numbers(v, n)
+    if xs is not None:
+        return xs
     if not isinstance(v, list) or len(v) != n:
         found = f"{len(v)} elements" if isinstance(v, list) else _shown(v)
         raise _Unusable("GSL705", f"{what} must be an array of {n} numbers, found {found}", path)
@@ -105,15 +116,17 @@ def _parameters(edge) -> tuple[float, ...]:
     return (edge.sagitta,) if isinstance(edge, Arc) else ()
 
 
-def _rel_control(pt: list[float], p0, p1, absolute: bool):
-    return geometry.to_relative(np.asarray(pt, float), p0, p1) if absolute else (pt[0], pt[1])
+def _rel_control(pt: list[float], p0: list[float], p1: list[float], absolute: bool):
+    if absolute:
+        return geometry.to_relative(np.asarray(pt, float), np.asarray(p0), np.asarray(p1))
+    return (pt[0], pt[1])
 
 
 _CONTROL_POINTS = {"quadratic": 1, "cubic": 2}
 
 
 def _edge_from_curvature(cur, p0, p1, label, absolute: bool, unit: float, where, path, diags):
-    """IR edge from a GarmentCode `curvature` value over the end points p0 → p1 (cm)."""
+    """IR edge from a GarmentCode `curvature` value over the end points p0 → p1 ([x, y], cm)."""
     if cur is None:
         return Line(label)
     if isinstance(cur, list):  # legacy: a single relative quadratic control point
@@ -130,8 +143,8 @@ def _edge_from_curvature(cur, p0, p1, label, absolute: bool, unit: float, where,
         if not isinstance(params, list) or len(params) != k:
             raise _Unusable("GSL705", f"{where}: a {kind} curvature has {k} control point(s) [u, v] in `params`, "
                             f"found {_shown(params)}", pp)
-        controls = [_rel_control(_numbers(c, 2, f"{where} params[{i}]", pp + (i,)), p0, p1, absolute)
-                    for i, c in enumerate(params)]
+        controls = [_rel_control(_plain_numbers(c, 2) or _numbers(c, 2, f"{where} params[{i}]", pp + (i,)),
+                                 p0, p1, absolute) for i, c in enumerate(params)]
         return Quadratic(*controls, label) if kind == "quadratic" else Cubic(*controls, label)
     if kind == "circle":
         if not isinstance(params, list) or len(params) != 3:
@@ -139,7 +152,7 @@ def _edge_from_curvature(cur, p0, p1, label, absolute: bool, unit: float, where,
                             f"found {_shown(params)}", pp)
         radius = _number(params[0], f"{where} radius", pp + (0,))
         large, right = _flag(params[1], f"{where} large_arc", pp + (1,)), _flag(params[2], f"{where} right", pp + (2,))
-        chord = float(np.hypot(*(p1 - p0)))
+        chord = float(np.hypot(p1[0] - p0[0], p1[1] - p0[1]))
         if radius <= 0 or chord == 0:
             raise _Unusable("GSL705", f"{where}: no circle of radius {radius:g} runs through end points "
                             f"{chord:g} cm apart", pp)
@@ -152,9 +165,13 @@ def _edge_from_curvature(cur, p0, p1, label, absolute: bool, unit: float, where,
 def _endpoints(edges_v, n: int, where: str, path) -> list[tuple[int, int]]:
     if not isinstance(edges_v, list) or not edges_v:
         raise _Unusable("GSL705", f"{where} `edges` must be a non-empty array, found {_shown(edges_v)}", path)
+    ends_vs = [ev.get("endpoints") if type(ev) is dict else None for ev in edges_v]
+    listed, pairs, _ = _chained(n)
+    # the usual panel at once: edges [i, i+1] in order, ints (not bools or floats that equal them)
+    if ends_vs == listed and {*map(type, chain.from_iterable(ends_vs))} == {int}:
+        return pairs
     ends = []
-    for k, ev in enumerate(edges_v):
-        ends_v = ev.get("endpoints") if type(ev) is dict else None
+    for k, (ev, ends_v) in enumerate(zip(edges_v, ends_vs)):
         if not (type(ends_v) is list and len(ends_v) == 2 and type(ends_v[0]) is int and type(ends_v[1]) is int
                 and 0 <= ends_v[0] < n and 0 <= ends_v[1] < n):
             raise _Unusable("GSL705", f"{where} edge {k}: `endpoints` must be two indices of its {n} vertices, "
@@ -164,15 +181,19 @@ def _endpoints(edges_v, n: int, where: str, path) -> list[tuple[int, int]]:
 
 
 @lru_cache(maxsize=256)
-def _chained(n: int) -> list[tuple[int, int]]:
-    return [(i, (i + 1) % n) for i in range(n)]
+def _chained(n: int) -> tuple[list[list[int]], list[tuple[int, int]], list[tuple[int, bool]]]:
+    """The endpoints of n edges listed along their loop, as JSON lists and as pairs, and _chain's
+    order of them (shared by every such panel: never modified)."""
+    pairs = [(i, (i + 1) % n) for i in range(n)]
+    return [list(e) for e in pairs], pairs, [(i, False) for i in range(n)]
 
 
 def _chain(ends, n, where, diags):
     """Order edges into the loop v0 → v1 → ...; returns [(source index, reversed?)] and the
-    vertex order, or None when the endpoints do not form one loop."""
-    if len(ends) == n and ends == _chained(n):
-        return [(i, False) for i in range(n)], list(range(n))
+    vertex order (None: as listed), or None when the endpoints do not form one loop."""
+    _, pairs, order = _chained(n)
+    if ends == pairs:
+        return order, None
     by_vertex: dict[int, list[int]] = {}
     for k, (a, b) in enumerate(ends):
         by_vertex.setdefault(a, []).append(k)
@@ -198,7 +219,7 @@ def _chain(ends, n, where, diags):
     if len(order) != n or cur_v != verts[0]:
         return None
     diags.append(make("GSL702", f"{where}: edges do not chain as [i, i+1]; re-chained by following endpoints", ()))
-    return order, verts
+    return order, (None if verts == list(range(n)) else verts)
 
 
 def _units(spec: dict) -> tuple[float, bool]:
@@ -223,7 +244,7 @@ def _out_of_range(where: str, verts, placement: Placement, edges, meta: Meta, pa
     (what the reader accepts: GSL409 beyond); arithmetic on huge inputs overflows to inf here."""
     k = meta.scale / meta.w_ref
     (tx, ty, tz), r = placement.translation, placement.rotation
-    params = [x for e in edges for x in _parameters(e)]
+    params = [x for e in edges if not isinstance(e, Line) for x in _parameters(e)]
     # the usual case first, in plain floats (a dozen NumPy calls cost more than the panel): `reach`
     # computed as below; within range, no sample is checked and the vertices are within it too
     xs, ys = verts.T.tolist()
@@ -262,8 +283,10 @@ def _panel(name: str, pv, unit: float, absolute: bool, meta: Meta, diags) -> tup
     if not isinstance(verts_v, list) or not verts_v:
         raise _Unusable("GSL705", f"{where} `vertices` must be a non-empty array of [x, y], found {_shown(verts_v)}",
                         path + ("vertices",))
-    if all(type(v) is list and len(v) == 2 and type(v[0]) in _REAL and type(v[1]) in _REAL for v in verts_v):
-        try:  # the usual case, checked at once; the loop below says what is wrong
+    # the usual case, checked at once (type and length passes in C); the loop below says what is wrong
+    if {*map(type, verts_v)} == {list} and {*map(len, verts_v)} == {2} and \
+            {*map(type, chain.from_iterable(verts_v))} <= _REAL_TYPES:
+        try:
             raw = np.array(verts_v, float)
         except OverflowError:  # an integer beyond the double range
             raw = None
@@ -274,18 +297,19 @@ def _panel(name: str, pv, unit: float, absolute: bool, meta: Meta, diags) -> tup
     if raw is None:
         raw = np.array([_numbers(v, 2, f"{where} vertex {i}", path + ("vertices", i)) for i, v in enumerate(verts_v)])
     raw *= unit
+    points = raw.tolist()  # (a curve's end points, as the edge loop reads them: no NumPy row per edge)
     edges_v = pv.get("edges")
     ends = _endpoints(edges_v, len(raw), where, path + ("edges",))
-    chain = _chain(ends, len(raw), where, diags)
-    if chain is None:
+    loop = _chain(ends, len(raw), where, diags)
+    if loop is None:
         raise _Unusable("GSL705", f"{where}: its edges do not form one closed loop over its vertices",
                         path + ("edges",))
-    order, vorder = chain
+    order, vorder = loop
     edges, emap = [], {}
     for new_i, (src, rev) in enumerate(order):
         ev = edges_v[src]
         if "label" not in ev and "curvature" not in ev:  # an unlabelled line: nothing to check
-            edges.append(Line())
+            edges.append(_LINE)
             emap[src] = new_i
             continue
         epath, what = path + ("edges", src), f"{where} edge {src}"
@@ -296,37 +320,38 @@ def _panel(name: str, pv, unit: float, absolute: bool, meta: Meta, diags) -> tup
             e = Line(label)
         else:
             a, b = ends[src]
-            e = _edge_from_curvature(cur, raw[a], raw[b], label, absolute, unit, what, epath + ("curvature",), diags)
+            e = _edge_from_curvature(cur, points[a], points[b], label, absolute, unit, what, epath + ("curvature",),
+                                     diags)
         edges.append(geometry.reversed_edge(e) if rev else e)
         emap[src] = new_i
     t_v = _optional(pv, "translation", where, path, [0, 0, 0])
-    t = tuple(x * unit for x in _numbers(t_v, 3, f"{where} translation", path + ("translation",)))
-    r = tuple(_numbers(_optional(pv, "rotation", where, path, [0, 0, 0]), 3, f"{where} rotation",
-                       path + ("rotation",)))
+    tx, ty, tz = _plain_numbers(t_v, 3) or _numbers(t_v, 3, f"{where} translation", path + ("translation",))
+    r_v = _optional(pv, "rotation", where, path, [0, 0, 0])
+    r = tuple(_plain_numbers(r_v, 3) or _numbers(r_v, 3, f"{where} rotation", path + ("rotation",)))
     label = _optional(pv, "label", where, path)
     label = None if label is None else _text(label, f"{where} label", path + ("label",))
     # (raw is this panel's own array: no copy of it when the loop keeps the vertex order)
-    verts, placement = raw if vorder == list(range(len(raw))) else raw[vorder], Placement(t, r)
+    verts, placement = raw if vorder is None else raw[vorder], Placement((tx * unit, ty * unit, tz * unit), r)
     problem = _out_of_range(where, verts, placement, edges, meta, path)
     if problem is not None:
         raise problem
     return Panel(name, verts, tuple(edges), placement, label), emap
 
 
-def _stitch_ends(st, k: int) -> tuple[list[tuple[str, int]], bool]:
+def _stitch_ends(st, k: int) -> tuple[tuple[tuple[str, int], tuple[str, int]], bool]:
     """((panel, edge) of both ends, right_wrong) of a GarmentCode stitch; raises GSL708."""
     path = ("pattern", "stitches", k)
-    ok = type(st) is list and len(st) in (2, 3) and (len(st) == 2 or type(st[2]) is str)
-    for end in st[:2] if ok else ():
-        ok = ok and type(end) is dict and type(end.get("panel")) is str and type(end.get("edge")) is int
-    if not ok:
+    a, b = st[:2] if type(st) is list and len(st) in (2, 3) else (None, None)
+    pa, ea = (a.get("panel"), a.get("edge")) if type(a) is dict else (None, None)
+    pb, eb = (b.get("panel"), b.get("edge")) if type(b) is dict else (None, None)
+    if not (type(pa) is str and type(pb) is str and type(ea) is int and type(eb) is int
+            and (len(st) == 2 or type(st[2]) is str)):
         raise _Unusable("GSL708", f"stitch {k} must be [{{\"panel\": name, \"edge\": index}}, {{...}}] "
                         f"(+ \"right_wrong\"), found {_shown(st)}", path)
-    for end in st[:2]:
-        if not end["panel"].isascii():  # (the message only when it may be needed)
-            _text(end["panel"], f"stitch {k} panel", path)
-    ends = [(end["panel"], end["edge"]) for end in st[:2]]
-    return ends, len(st) == 3 and st[2] == "right_wrong"
+    for panel in (pa, pb):
+        if not panel.isascii():  # (the message only when it may be needed)
+            _text(panel, f"stitch {k} panel", path)
+    return ((pa, ea), (pb, eb)), len(st) == 3 and st[2] == "right_wrong"
 
 
 def load_spec(data: bytes | str) -> tuple[Any, list[Diagnostic]]:
@@ -394,19 +419,21 @@ def _garment(spec: Any, meta: Meta | None) -> tuple[Garment | None, list[Diagnos
         except _Unusable as e:
             diags.append(e.diagnostic)
             continue
-        missing = [f"panel {p!r} edge {e}" for p, e in ends if e not in edge_maps.get(p, {})]
-        if any(p in failed for p, _ in ends):
+        if failed and any(p in failed for p, _ in ends):
             continue  # its panel's error is reported, and fails the garment
-        if missing:
-            diags.append(make("GSL703", f"stitch {k} dropped: {missing[0]} does not exist", ("pattern", "stitches", k)))
+        try:  # (panel, loop index) pairs: EdgeRefs are made only for the stitches kept
+            a, b = [(p, edge_maps[p][e]) for p, e in ends]
+        except KeyError:
+            missing = next(f"panel {p!r} edge {e}" for p, e in ends if e not in edge_maps.get(p, {}))
+            diags.append(make("GSL703", f"stitch {k} dropped: {missing} does not exist", ("pattern", "stitches", k)))
             continue
-        refs = [EdgeRef(p, edge_maps[p][e]) for p, e in ends]
-        if refs[0] == refs[1] or refs[0] in used or refs[1] in used:
+        if a == b or a in used or b in used:
             diags.append(make("GSL703", f"stitch {k} dropped: it reuses an edge already stitched",
                               ("pattern", "stitches", k)))
             continue
-        used.update(refs)
-        stitches.append(Stitch(refs[0], refs[1], rw))
+        used.add(a)
+        used.add(b)
+        stitches.append(Stitch(EdgeRef(*a), EdgeRef(*b), rw))
     if has_errors(diags):
         return None, diags
     return Garment(tuple(panels), tuple(stitches), meta), diags
