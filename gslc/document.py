@@ -41,8 +41,17 @@ _INTEGER_TEXT = re.compile(r"-?(0|[1-9][0-9]{0,17})")  # an integer literal (wit
 
 # ------------------------------------------------------------------------------ printing
 
+_FIXED = {d: (f"%.{d}f", "-0." + "0" * d) for d in (COORD_DECIMALS, PARAM_DECIMALS)}  # format, its -0 text
+
+
 def _num(x: float, decimals: int) -> str:
-    return f"{round(x, decimals) + 0.0:.{decimals}f}"  # + 0.0 turns -0.0 into 0.0
+    """round(x, decimals) as text with that many decimals, -0 as 0."""
+    if type(x) is not float:  # (an np.float64 rounds the NumPy way, not always as a float does)
+        return f"{round(x, decimals) + 0.0:.{decimals}f}"  # + 0.0 turns -0.0 into 0.0
+    # a float's %f digits are round()'s (both correctly rounded, ties to even): no round needed
+    form, negative_zero = _FIXED[decimals]
+    text = form % x
+    return text[1:] if text == negative_zero else text
 
 
 def _c(x: float) -> str:
@@ -170,8 +179,13 @@ def _arc_terms(e: Arc, x0: float, y0: float, x1: float, y1: float, t: np.ndarray
     return cx, cy, r, np.cos(ang), np.sin(ang)
 
 
+_LINE_TEXT = '{"type": "line"}'  # an unlabelled line's, the most common edge's
+
+
 def _edge_text(edge, samples: str | None) -> str:
     if samples is None:
+        if edge.label is None:
+            return _LINE_TEXT
         text = f'{{"type": "{edge.kind}"'
     else:
         text = f'{{"type": "{edge.kind}", "params": [{", ".join(edge_params(edge))}], "samples": {samples}'

@@ -151,16 +151,14 @@ class Garment:
         """Panels sorted by name; each stitch with its smaller end first; stitches sorted."""
         panels = tuple(sorted(self.panels, key=lambda p: p.name))
         order = {p.name: i for i, p in enumerate(panels)}
-
-        def key(r: EdgeRef):
-            return (order.get(r.panel, len(order)), r.edge)
-
-        stitches = []
+        rest = len(order)
+        keyed = []  # (key of the smaller end, of the other, right_wrong, stitch): each key made once
         for s in self.stitches:
-            a, b = (s.a, s.b) if key(s.a) <= key(s.b) else (s.b, s.a)
-            stitches.append(Stitch(a, b, s.right_wrong))
-        stitches.sort(key=lambda s: (key(s.a), key(s.b), s.right_wrong))
-        return replace(self, panels=panels, stitches=tuple(stitches))
+            ka, kb = (order.get(s.a.panel, rest), s.a.edge), (order.get(s.b.panel, rest), s.b.edge)
+            keyed.append((ka, kb, s.right_wrong, s) if ka <= kb else
+                         (kb, ka, s.right_wrong, Stitch(s.b, s.a, s.right_wrong)))
+        keyed.sort(key=lambda k: k[:3])
+        return replace(self, panels=panels, stitches=tuple(k[3] for k in keyed))
 
 
 def with_label(edge: Edge, label: str | None) -> Edge:

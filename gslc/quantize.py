@@ -82,7 +82,8 @@ def _quantize_panels(panels, meta: Meta) -> list[Panel]:
     for p, (tx, ty, tz, *rq) in zip(panels, places):
         n = len(p.vertices)
         edges = p.edges if not curved else tuple(
-            e if isinstance(e, Line) else quantize_edge(e, vl[at + i], vl[at + (i + 1) % n], ql[at + i], ql[at + (i + 1) % n])
+            e if isinstance(e, Line) else
+            quantize_edge(e, vl[at + i], vl[at + (i + 1) % n], ql[at + i], ql[at + (i + 1) % n])
             for i, e in enumerate(p.edges))
         out.append(Panel(p.name, qv_all[at:at + n], edges, Placement((tx * kinv, ty * kinv, tz), tuple(rq)), p.label))
         at += n
