@@ -541,7 +541,8 @@ def push_out_of_plane(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], i: int, c
 
 
 @wp.kernel
-def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array[int], active: wp.array[int],
+def body_contact(vertices: wp.array[int], x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array[int],
+                 active: wp.array[int],
                  closing: wp.array[int], near: wp.array[int], plane_p: wp.array[wp.vec3],
                  plane_n: wp.array[wp.vec3], crevice: wp.array[int],
                  friction: wp.array[float], body: wp.uint64, sewing_body: wp.uint64, through_arms: wp.array[int],
@@ -553,8 +554,10 @@ def body_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], vgar: wp.array
     then every substep asks the BVH; while sewing, vertices marked `through_arms` ask
     `sewing_body` (the body less the parts they may pass through while being sewn). With `sweep`
     (the push inside each constraint sweep, just before the stitches) only the stitched vertices
-    of sewn garments move: the pairs the stitches are about to close."""
-    i = wp.tid()
+    of sewn garments move: the pairs the stitches are about to close. A thread each of `vertices`
+    (each vertex's push reads and writes only its own state, so which ones a launch visits changes
+    nothing else)."""
+    i = vertices[wp.tid()]
     g = vgar[i]
     if active[g] == 0 or (sweep != 0 and (closing[g] != 0 or sewn[i] == 0)):
         return

@@ -215,6 +215,11 @@ class BatchSolver:
         sewn = np.zeros(len(x), np.int32)
         sewn[seam.reshape(-1)] = 1
         self.sewn = _wp(sewn, int, d)
+        # the vertices each kind of body_contact launch visits: all of them at a substep's end, only
+        # the stitched ones (10-36 % of a garment) in the 60 launches a frame inside the sweeps,
+        # where the others have nothing to do
+        self.contact_vertices = {0: _wp(np.arange(len(x), dtype=np.int32), int, d),
+                                 1: _wp(np.flatnonzero(sewn).astype(np.int32), int, d)}
         self.edges_np = edges
         self.edges = _wp(edges.astype(np.int32), wp.vec2i, d)
         self.edge_starts = np.concatenate([[0], np.cumsum([len(c.edges) for c in cloths])])
@@ -366,8 +371,9 @@ class BatchSolver:
 
     def _launch_body_contact(self, sweep: int):
         cfg = self.cfg
-        wp.launch(K.body_contact, len(self.vgar_np),
-                  [self.x, self.x_prev, self.vgar, self.active, self.closing, self.near, self.plane_p, self.plane_n,
+        vertices = self.contact_vertices[sweep]
+        wp.launch(K.body_contact, len(vertices),
+                  [vertices, self.x, self.x_prev, self.vgar, self.active, self.closing, self.near, self.plane_p, self.plane_n,
                    self.crevice, self.friction, self.body.id, self.sewing_body.id, self.through_arms, self.sewn,
                    0 if cfg.body_planes else 1, sweep, cfg.body_thickness, cfg.body_query_radius], device=self.device)
 
