@@ -24,13 +24,12 @@ def q_param(x: float) -> float:
     return 0.0 if v == 0 else v
 
 
-def _q_rel(rel, p0, p1, q0, q1) -> tuple[float, float]:
-    """geometry.to_absolute of `rel` over (p0, p1), then geometry.to_relative over (q0, q1),
-    rounded. In plain floats (NumPy calls on 2-vectors cost more than their arithmetic), with
-    geometry's operations in its order: to_absolute's p0 + u·d + v·perp(d) elementwise, and
-    to_relative's dot products as NumPy's (BLAS ddot) sums them for two elements, x0·y0 + x1·y1
-    without a fused multiply-add. (ddot starts from 0.0, which can only turn a -0.0 sum into
-    0.0; q_param makes every zero 0.0.)"""
+def _re_expressed(rel, p0, p1, q0, q1) -> tuple[float, float]:
+    """geometry.to_relative over (q0, q1) of geometry.to_absolute(rel) over (p0, p1), in plain
+    floats (NumPy calls on 2-vectors cost more than their arithmetic) with geometry's operations
+    in its order: to_absolute's p0 + u·d + v·perp(d) elementwise, and to_relative's dot products
+    as NumPy's (BLAS ddot) sums two elements, x0·y0 + x1·y1 without a fused multiply-add. (ddot
+    starts from 0.0, which only turns a -0.0 sum into 0.0; q_param makes every zero 0.0.)"""
     u, v = rel
     dx, dy = p1[0] - p0[0], p1[1] - p0[1]
     cx, cy = p0[0] + u * dx + v * -dy, p0[1] + u * dy + v * dx
@@ -39,7 +38,12 @@ def _q_rel(rel, p0, p1, q0, q1) -> tuple[float, float]:
     if ee == 0.0:
         return (0.0, 0.0)
     rx, ry = cx - q0[0], cy - q0[1]
-    return (q_param((rx * ex + ry * ey) / ee), q_param((rx * -ey + ry * ex) / ee))
+    return ((rx * ex + ry * ey) / ee, (rx * -ey + ry * ex) / ee)
+
+
+def _q_rel(rel, p0, p1, q0, q1) -> tuple[float, float]:
+    u, v = _re_expressed(rel, p0, p1, q0, q1)
+    return (q_param(u), q_param(v))
 
 
 def quantize_edge(edge, p0, p1, q0, q1):

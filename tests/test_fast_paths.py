@@ -1,6 +1,7 @@
 """The fast paths of the dataset builder's per-garment steps (issue 25) give what their plain
 definitions give: compact_text's quote splitting = its character loop, count_tokens' string
-methods = TOKEN_RE.findall, print_gsl's batched curve samples = geometry.samples per edge, and
+methods = TOKEN_RE.findall, print_gsl's batched curve samples = geometry.samples per edge, its
+number texts = round()'s, quantize's plain-float curve re-expression = geometry's NumPy one, and
 TokenCounter's piece counts = len(tokenizer.encode(text).ids) (tokenizers trained here)."""
 from __future__ import annotations
 
@@ -14,8 +15,9 @@ from hypothesis import given, settings, strategies as st
 from gslc import geometry
 from gslc.codec.fidelity import TOKEN_RE, count_tokens
 from gslc.dataset.tokens import GPT2_PATTERN, LLAMA3_PATTERN, QWEN2_PATTERN, TokenCounter, ascii_regex
-from gslc.document import _curve_samples, compact_by_characters, compact_text, print_gsl
+from gslc.document import _curve_samples, _num, compact_by_characters, compact_text, print_gsl
 from gslc.ir import Line
+from gslc.quantize import _re_expressed
 from gslc.testing import garments
 from gslc.testing.hostile import hostile_documents
 
@@ -56,6 +58,34 @@ def test_printed_samples_are_geometry_samples_and_counts_hold_for_any_label(g, l
             assert ed["samples"] == (np.round(expected, 2) + 0.0).tolist()
     assert compact_text(text) == compact_by_characters(text) == print_gsl(g, compact=True)
     assert count_tokens(text) == len(TOKEN_RE.findall(text))
+
+
+# floats with few significant digits too (ties of the last decimal, k / 2^m), and any at all
+DECIMAL_TIES = st.builds(lambda k, m: k / 2 ** m, st.integers(-10 ** 9, 10 ** 9), st.integers(0, 20))
+
+
+@settings(max_examples=500)
+@given(st.one_of(st.floats(), DECIMAL_TIES, st.floats(-1e-4, 1e-4)), st.sampled_from((2, 5)))
+def test_number_texts_are_rounded_texts(x, decimals):
+    assert _num(x, decimals) == f"{round(x, decimals) + 0.0:.{decimals}f}"
+    assert _num(np.float64(x), decimals) == f"{round(np.float64(x), decimals) + 0.0:.{decimals}f}"
+
+
+CM = st.one_of(st.floats(-300, 300), st.integers(-30000, 30000).map(lambda k: k / 100))
+
+
+@settings(max_examples=500)
+@given(st.lists(CM, min_size=6, max_size=6), st.tuples(st.floats(-3, 3), st.floats(-3, 3)),
+       st.tuples(st.floats(-0.005, 0.005), st.floats(-0.005, 0.005)))
+def test_re_expressed_controls_are_geometrys(coords, rel, shift):
+    """quantize's plain-float re-expression of a control over moved end points gives what
+    geometry.to_absolute and to_relative (NumPy, BLAS dot products) give, to the bit (a zero's
+    sign aside: q_param makes it 0.0)."""
+    p0, p1 = np.array(coords[:2]), np.array(coords[2:4])
+    q0, q1 = p0 + shift, np.array(coords[4:]) if coords[4] > 250 else p1 - shift  # (moved a little, or far)
+    expected = geometry.to_relative(geometry.to_absolute(rel, p0, p1), q0, q1)
+    assert _re_expressed(rel, p0.tolist(), p1.tolist(), q0.tolist(), q1.tolist()) == expected
+    assert _re_expressed(rel, p0, p1, q0, q1) == expected  # (NumPy rows, as passes give them)
 
 
 EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples").glob("*.gsl.json"))
