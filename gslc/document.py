@@ -82,6 +82,7 @@ def _pts_texts(points: np.ndarray, counts: list[int]) -> list[str]:
 _STRING_ENCODER = json.JSONEncoder(ensure_ascii=False)  # what json.dumps(s, ensure_ascii=False) builds per call
 
 
+@lru_cache(maxsize=4096)  # a dataset's garments repeat their panel names and labels
 def _str(s: str) -> str:
     return _STRING_ENCODER.encode(s)
 
