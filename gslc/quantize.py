@@ -78,8 +78,8 @@ def _quantize_panels(panels, meta: Meta) -> list[Panel]:
     qv_all = q_coord(v_all, meta.scale)
     k = meta.scale / meta.w_ref
     kinv = meta.w_ref / meta.scale
-    places = np.round([(p.placement.translation[0] * k, p.placement.translation[1] * k, p.placement.translation[2],
-                        *p.placement.rotation) for p in panels], COORD_DECIMALS).tolist()
+    places = np.round([(t[0] * k, t[1] * k, t[2], *r) for t, r in ((p.placement.translation, p.placement.rotation)
+                                                                   for p in panels)], COORD_DECIMALS).tolist()
     curved = any(not isinstance(e, Line) for p in panels for e in p.edges)
     vl, ql = (v_all.tolist(), qv_all.tolist()) if curved else (None, None)
     out, at = [], 0
