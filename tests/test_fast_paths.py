@@ -92,9 +92,10 @@ EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples").glob("*.
 
 
 def _tokenizer(path: Path, pre: str, normalizer: str | None = "NFC", post: str | None = None,
-               added: tuple[str, ...] = (), truncate: int | None = None) -> Path:
+               added: tuple[str, ...] = (), truncate: int | None = None, unknown: str = "") -> Path:
     """A BPE tokenizer trained on the examples' GSL: `pre` a Split regex before byte-level
-    (or "gpt2": ByteLevel's own regex, "single-word": byte-level alone, "whitespace")."""
+    (or "gpt2": ByteLevel's own regex, "single-word": byte-level alone, "whitespace"); the
+    `unknown` characters left out of its vocabulary (BPE drops them: no token)."""
     from tokenizers import Regex, Tokenizer, decoders, models, normalizers, pre_tokenizers, processors, trainers
 
     tk = Tokenizer(models.BPE())
@@ -107,8 +108,10 @@ def _tokenizer(path: Path, pre: str, normalizer: str | None = "NFC", post: str |
                         "single-word": byte_level, "whitespace": pre_tokenizers.Whitespace()}.get(pre) or \
         pre_tokenizers.Sequence([pre_tokenizers.Split(Regex(pre), behavior="isolated"), byte_level])
     tk.decoder = decoders.ByteLevel()
-    tk.train_from_iterator([f.read_text() for f in EXAMPLES], trainers.BpeTrainer(
-        vocab_size=1000, show_progress=False, initial_alphabet=pre_tokenizers.ByteLevel.alphabet(),
+    tk.train_from_iterator([f.read_text().translate(dict.fromkeys(map(ord, unknown))) for f in EXAMPLES],
+                           trainers.BpeTrainer(
+        vocab_size=1000, show_progress=False,
+        initial_alphabet=[c for c in pre_tokenizers.ByteLevel.alphabet() if c not in unknown],
         special_tokens=["<s>", "</s>"]))
     if post == "template":
         tk.post_processor = processors.TemplateProcessing(single="<s> $A </s>", special_tokens=[("<s>", 0), ("</s>", 1)])
@@ -126,9 +129,10 @@ def _tokenizer(path: Path, pre: str, normalizer: str | None = "NFC", post: str |
 # template; added tokens that occur in GSL) and some it is not for
 FAST = {"qwen2": dict(pre=QWEN2_PATTERN, post="byte-level"), "gpt2": dict(pre="gpt2", normalizer=None, added=('"name"',)),
         "llama3": dict(pre=LLAMA3_PATTERN, post="template", added=("<|im_start|>",)),
-        "digit-runs": dict(pre=QWEN2_PATTERN.replace(r"|\p{N}|", r"|\p{N}+|"))}
+        "digit-runs": dict(pre=QWEN2_PATTERN.replace(r"|\p{N}|", r"|\p{N}+|")),
+        "qwen2-no-7": dict(pre=QWEN2_PATTERN, unknown="7")}  # (digits whose counts differ: 1 and 0)
 # those counted by digit runs (tokens._DIGITS_A_PIECE), and the most digits a piece has
-BY_DIGITS = {"qwen2": 1, "llama3": 3}
+BY_DIGITS = {"qwen2": 1, "llama3": 3, "qwen2-no-7": 1}
 SLOW = {"single-word": dict(pre="single-word"), "lowercase": dict(pre=QWEN2_PATTERN, normalizer="lowercase"),
         "whitespace": dict(pre="whitespace"), "lookbehind": dict(pre=r"(?<=\d+)\.|[^.]+|\."),
         "truncated": dict(pre=QWEN2_PATTERN, truncate=50)}
@@ -153,7 +157,7 @@ def test_token_counter_is_fast_for_regex_byte_level_tokenizers_only(counters):
             for text in (f.read_text(), compact_text(f.read_text())):
                 assert c.count(text) == len(tk.encode(text).ids), name
                 # counted without encode where the tokenizer allows (gpt2's added token is in the text)
-                assert (c.fast and c._fast_count(text) is not None) == (name in ("qwen2", "llama3", "digit-runs")), name
+                assert (c.fast and c._fast_count(text) is not None) == (name in ("qwen2", "llama3", "digit-runs", "qwen2-no-7")), name
 
 
 @settings(max_examples=60)
@@ -177,6 +181,9 @@ DIGIT_EXAMPLES = ["", "7", "1234567", "0000000000", "   ", "\n      0", "\n     
 
 def test_token_counter_counts_by_digit_runs_for_qwen2_and_llama3_only(counters):
     assert {name: c._digits_a_piece for name, (c, _) in counters.items() if c._digits_a_piece} == BY_DIGITS
+    # lone digits count alike (one token) but where the vocabulary has no "7" (none: BPE drops it)
+    assert {name: c._digit_excess for name, (c, _) in counters.items() if name in BY_DIGITS} == \
+        {"qwen2": (), "llama3": (), "qwen2-no-7": (("7", -1),)}
     # why GPT-2's split is not one: its pieces take the space before a number (and the digit-runs
     # one, whose runs do bound pieces, is no pattern a proof was written for)
     assert ascii_regex(GPT2_PATTERN).findall("a 12\n 3") == ["a", " 12", "\n", " 3"]

@@ -20,9 +20,7 @@ from __future__ import annotations
 
 import json
 import re
-from collections import Counter
 from functools import lru_cache
-from operator import mul
 
 # tokenizers' ByteLevel(use_regex=True) pattern (GPT-2's)
 GPT2_PATTERN = r"'s|'t|'re|'ve|'m|'ll|'d| ?\p{L}+| ?\p{N}+| ?[^\s\p{L}\p{N}]+|\s+(?!\S)|\s+"
@@ -84,6 +82,11 @@ class TokenCounter:
             self._piece_counts = _Memo(lambda piece: len(bpe.tokenize(piece.translate(to_bytes))))
             self._stretch_counts = _Memo(self._before_digit)  # (a stretch: the text between two digits)
             self._run_counts = _Memo(self._pieces_count)  # (a digit run)
+            # a lone digit's count, and those digits' that count otherwise (none for a vocabulary
+            # holding every byte): a text's digits are then counted by its stretches alone
+            self._digit_count = self._piece_counts["0"]
+            self._digit_excess = tuple((d, n - self._digit_count) for d in _DIGITS
+                                       if (n := self._piece_counts[d]) != self._digit_count)
             probes = [(n, p) for p in _PROBES if (n := self._fast_count(p)) is not None]
             if not probes or any(n != len(self._encode([p])[0]) for n, p in probes):
                 self._pieces = None
@@ -124,12 +127,12 @@ class TokenCounter:
         every digit by C-speed str methods: each distinct stretch between two digits is split
         once, and a digit run's pieces are its own."""
         stretches = text.translate(_DIGITS_TO_0).split("0")
-        if self._digits_a_piece == 1:
-            digits = sum(text.count(d) * self._piece_counts[d] for d in _DIGITS)
+        if self._digits_a_piece == 1:  # one digit a piece: as many as the stretches less one
+            digits = (len(stretches) - 1) * self._digit_count + sum(text.count(d) * n for d, n in self._digit_excess)
         else:
-            digits = _total(Counter(_DIGIT_RUN.findall(text)), self._run_counts)
+            digits = _total(_DIGIT_RUN.findall(text), self._run_counts)
         last = self._pieces_count(stretches.pop())  # the stretch the text's end follows
-        counts = (digits, last, _total(Counter(stretches), self._stretch_counts))
+        counts = (digits, last, _total(stretches, self._stretch_counts))
         return None if None in counts else sum(counts)
 
     def _before_digit(self, stretch: str) -> int | None:
@@ -138,10 +141,13 @@ class TokenCounter:
         return None if n is None else n - self._piece_counts["0"]
 
 
-def _total(counts: Counter, memo: dict) -> int | None:
-    """The sum of each key's memo[key] times its count, or None where one is None."""
-    each = list(map(memo.__getitem__, counts))
-    return None if None in each else sum(map(mul, counts.values(), each))
+def _total(keys: list[str], memo: dict) -> int | None:
+    """The sum of memo[key] over the keys, or None where one is None: summed as they come, which
+    is faster than counting the keys first (a Counter) and summing over the distinct ones."""
+    try:
+        return sum(map(memo.__getitem__, keys))
+    except TypeError:  # (a None among the counts)
+        return None
 
 
 class _Memo(dict):
