@@ -464,14 +464,15 @@ class BatchSolver:
                 s.closing_frames = frame
                 s.phase = "held" if s.has_attachments else "free"
                 a, b = self.starts[g], self.starts[g + 1]
-                s.sewn_height = float(np.median(self.x.numpy()[a:b, 1]))
+                # this garment's slice only (a batch is ~1M vertices); Python ints: a NumPy integer
+                # slice bound gives the view a pointer numpy() cannot read
+                sewn_y = self.x[int(a):int(b)].numpy()[:, 1]
+                s.sewn_height = float(np.median(sewn_y))
                 if s.has_attachments:
                     # hold the labelled seams at the height the sewing left them: holding them at
                     # their flat-pattern height would keep a seam open between two labelled edges
                     # placed at different heights
-                    ty = self.target_y.numpy().copy()
-                    ty[a:b] = self.x.numpy()[a:b, 1]
-                    self.target_y.assign(ty)
+                    self.target_y[int(a):int(b)].assign(np.ascontiguousarray(sewn_y))
                 self.h_closing[g], self.h_gravity[g] = 0, 1.0
                 self.h_friction[g] = cfg.friction if gap <= cfg.open_seam_gap else cfg.open_seam_friction
                 self.h_attach[g] = 1 if s.has_attachments else 0
@@ -502,7 +503,7 @@ class BatchSolver:
     def _strain_ok(self, g: int) -> bool:
         a, b = self.starts[g], self.starts[g + 1]
         c = self.cloths[g]
-        return torn_edges(self.x.numpy()[a:b], c.edges, c.edge_rest, self.cfg) <= self.cfg.explosion_edges * len(c.edges)
+        return torn_edges(self.x[int(a):int(b)].numpy(), c.edges, c.edge_rest, self.cfg) <= self.cfg.explosion_edges * len(c.edges)
 
     def _find_crossings(self, garments):
         """kernels.self_crossings over these garments' edges (BVHs refitted first) into edge_face:
