@@ -117,7 +117,9 @@ def discover(inputs: Sequence[str], patterns: Sequence[str]) -> list[Item]:
     items, problems, seen = [], [], set()
     for s in inputs:
         p = Path(s)
+        real_folders: dict[Path, str] = {}
         if p.is_dir():
+            real_folders[p] = os.path.realpath(p)
             found = sorted({f for pat in patterns for f in p.rglob(pat) if f.is_file()})
             if not found:
                 problems.append(_diag("GSL006", f"no {' or '.join(patterns)} files in this folder", p))
@@ -128,13 +130,25 @@ def discover(inputs: Sequence[str], patterns: Sequence[str]) -> list[Item]:
             problems.append(_diag("GSL006", "no such file or folder", p))
             pairs = []
         for f, rel in pairs:
-            key = f.resolve()
+            key = os.path.realpath(f) if f == p else _realpath_below(f, real_folders)
             if key not in seen:  # one file reached twice (a file and its folder) is one item
                 seen.add(key)
                 items.append(Item(f, rel))
     if problems:
         raise BatchError(problems)
     return items
+
+
+def _realpath_below(path: Path, real_folders: dict[Path, str]) -> str:
+    """os.path.realpath(path) for a path below a folder of `real_folders` (folder → realpath,
+    filled as folders are met): a component that is not a link is its name joined to its
+    folder's realpath, so a file costs one lstat, and each new folder one, instead of one for
+    every component of its path (a dataset's thousands of garment folders share their parents)."""
+    folder = real_folders.get(path.parent)
+    if folder is None:
+        folder = real_folders[path.parent] = _realpath_below(path.parent, real_folders)
+    joined = os.path.join(folder, path.name)
+    return os.path.realpath(joined) if os.path.islink(joined) else joined
 
 
 def plan(items: Sequence[Item], output: str | None, outputs: Callable[[Path], Sequence[Path]], *,

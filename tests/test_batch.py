@@ -266,3 +266,27 @@ def test_a_spec_nested_too_deeply_fails_alone(tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 1 and "2 input(s): 0 written, 2 failed" in err and "GSL905" not in err and "Traceback" not in err
     assert main(["roundtrip", str(src)]) == 1 and "GSL701" in capsys.readouterr().err
+
+
+def test_discover_keeps_one_item_per_real_file(tmp_path, monkeypatch):
+    # a spec, a link to it in another folder, a link to its folder, a link to a link; given
+    # through the folder, a relative path with "..", the link to the folder and the file itself
+    real = tmp_path / "real"
+    (real / "a").mkdir(parents=True)
+    (real / "b").mkdir()
+    (real / "a" / "x.gsl.json").write_text("{}")
+    (real / "a" / "y.gsl.json").write_text("{}")
+    (real / "b" / "x.gsl.json").symlink_to(real / "a" / "x.gsl.json")
+    (real / "b" / "z.gsl.json").symlink_to(Path("x.gsl.json"))  # (relative, to the link beside it)
+    (real / "c").symlink_to(real / "a", target_is_directory=True)
+    (tmp_path / "alias").symlink_to(real, target_is_directory=True)
+    monkeypatch.chdir(real / "b")
+    inputs = [str(real), "../a", str(tmp_path / "alias"), str(real / "a" / "y.gsl.json")]
+    items = batch.discover(inputs, ("*.gsl.json",))
+    assert [(it.src, it.rel.as_posix()) for it in items] == [(real / "a" / "x.gsl.json", "a/x.gsl.json"),
+                                                             (real / "a" / "y.gsl.json", "a/y.gsl.json")]
+    # the realpath of every path below an input, links followed where they are, as os.path's
+    for top in (real, Path(".."), tmp_path / "alias"):
+        folders = {top: os.path.realpath(top)}
+        below = [top / rel for rel in ("a/x.gsl.json", "b/x.gsl.json", "b/z.gsl.json", "c/y.gsl.json", "c", "b/nope")]
+        assert [batch._realpath_below(p, folders) for p in below] == [os.path.realpath(p) for p in below]

@@ -19,6 +19,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
 import time
 from collections import Counter
 from dataclasses import dataclass, field, replace
@@ -120,7 +121,7 @@ def _parquet(rows: list[dict], sch) -> bytes:
 
 def _reject(task: batch.Task, diags: Sequence[Diagnostic]) -> dict:
     errors = [d for d in diags if d.severity is Severity.ERROR] or list(diags)
-    return dict(id=garment_id(task.item.rel), source=str(task.item.src.resolve()),
+    return dict(id=garment_id(task.item.rel), source=os.path.realpath(task.item.src),
                 codes=[d.code for d in errors], messages=[d.message for d in errors])
 
 

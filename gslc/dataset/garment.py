@@ -9,6 +9,7 @@ dataset's own files (renders, draped mesh, body measurements) beside the spec.
 from __future__ import annotations
 
 import hashlib
+import os
 import re
 from collections import Counter
 from dataclasses import dataclass, replace
@@ -219,7 +220,7 @@ def build_row(options: RowOptions, task: batch.Task) -> batch.Outcome:
     kinds = Counter(e.kind for p in g.panels for e in p.edges)
     edges_per_panel = [len(p.edges) for p in g.panels]
     row = dict(
-        id=gid, source=str(src.resolve()), gsl=text,
+        id=gid, source=os.path.realpath(src), gsl=text,
         content_hash=hashlib.sha256(text.encode()).hexdigest(),
         panels=len(g.panels), edges=sum(edges_per_panel), stitches=len(g.stitches),
         edges_per_panel=edges_per_panel,
