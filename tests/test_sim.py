@@ -922,28 +922,33 @@ def test_untangling_removes_crossings_that_contact_keeps(frames, reach, freed):
         assert independent > 5
 
 
-def test_layer_pushes_add_up_or_average():
-    """A vertex 0.05 cm above three stacked layers (a gathered tier folded under it): each layer's
-    triangle asks for half its 0.25 cm overlap, so their sum moves the vertex 0.375 cm, further
-    than the deepest overlap; with `self_contact_mean` it moves by their mean, 0.125 cm."""
+def test_layer_pushes_move_the_triangle_back_with_layer_reaction():
+    """A vertex 0.05 cm above a layer's triangle is pushed up by half its 0.25 cm overlap; with
+    `layer_reaction` the triangle's vertices move down by the same amount split by the vertex's
+    barycentric weights (momentum kept, as a contact force would), and without it they stay."""
     from gslc.sim import kernels as K
 
-    tri_xy = np.array([[-1.0, -1.0], [2.0, -1.0], [-1.0, 2.0]])
-    layers = [np.c_[tri_xy, np.full(3, z)] for z in (-0.05, -0.051, -0.052)]
-    x = np.vstack([[[0.0, 0.0, 0.0]], *layers]).astype(np.float32)
-    pushes = {}
-    for mean in (0, 1):
-        dx = wp.zeros(len(x), dtype=wp.vec3, device="cpu")
-        cand = np.full((len(x), 8), -1, dtype=np.int32)
-        cand[0, :3] = [0, 1, 2]
-        n_cand = np.zeros(len(x), dtype=np.int32)
-        n_cand[0] = 3
+    x = np.array([[0.0, 0.0, 0.0], [-1.0, -1.0, -0.05], [2.0, -1.0, -0.05], [-1.0, 2.0, -0.05]], np.float32)
+    moved = {}
+    for reaction in (0, 1):
         xs = wp.array(x, dtype=wp.vec3, device="cpu")
-        wp.launch(K.self_contact, len(x), [xs, xs, wp.array(np.arange(1, 10, dtype=np.int32), device="cpu"),
+        prev = wp.array(x, dtype=wp.vec3, device="cpu")
+        dx = wp.zeros(len(x), dtype=wp.vec3, device="cpu")
+        react = wp.zeros(len(x), dtype=wp.vec3, device="cpu")
+        cand = np.full((len(x), 8), -1, dtype=np.int32)
+        cand[0, 0] = 0
+        n_cand = np.array([1, 0, 0, 0], np.int32)
+        wp.launch(K.self_contact, len(x), [xs, prev, wp.array(np.array([1, 2, 3], np.int32), device="cpu"),
                                            wp.array(cand, device="cpu"), wp.array(n_cand, device="cpu"), 0.3,
-                                           wp.zeros(len(x), dtype=int, device="cpu"), mean, dx], device="cpu")
-        pushes[mean] = dx.numpy()[0]
-    overlap = 0.3 - 0.05
-    assert pushes[0][2] == pytest.approx(3 * overlap / 2, abs=2e-3) and pushes[0][2] > overlap
-    assert pushes[1][2] == pytest.approx(overlap / 2, abs=2e-3)
-    assert np.allclose(pushes[0][:2], 0) and np.allclose(pushes[1][:2], 0)
+                                           wp.zeros(len(x), dtype=int, device="cpu"), reaction, dx, react],
+                  device="cpu")
+        wp.launch(K.apply_dx, len(x), [xs, prev, dx, react, wp.zeros(len(x), dtype=int, device="cpu"),
+                                       wp.ones(1, dtype=float, device="cpu")], device="cpu")
+        moved[reaction] = xs.numpy() - x
+    push = (0.3 - 0.05) / 2
+    for reaction in (0, 1):
+        assert moved[reaction][0] == pytest.approx([0, 0, push], abs=1e-5)
+    assert np.abs(moved[0][1:]).max() == 0
+    bary = np.array([1 / 3, 1 / 3, 1 / 3])  # (0, 0) in the triangle (-1,-1), (2,-1), (-1,2)
+    assert moved[1][1:, 2] == pytest.approx(-push * bary, abs=1e-5)
+    assert moved[1][:, 2].sum() == pytest.approx(0, abs=1e-5) and np.abs(moved[1][:, :2]).max() < 1e-6

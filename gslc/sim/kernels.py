@@ -330,11 +330,14 @@ def collect_self_candidates(x: wp.array[wp.vec3], cloth: wp.array[wp.uint64], fa
 
 @wp.kernel
 def self_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], tri: wp.array[int], cand: wp.array2d[int],
-                 n_cand: wp.array[int], radius: float, untangling: wp.array[int], mean: int,
-                 dx: wp.array[wp.vec3]):
+                 n_cand: wp.array[int], radius: float, untangling: wp.array[int], reaction: int,
+                 dx: wp.array[wp.vec3], react: wp.array[wp.vec3]):
     """Narrow phase, every substep: a vertex closer than `radius` to the inside of one of its
     candidate triangles is pushed out along the triangle normal (half the overlap: the triangle's
     own vertices take the other half in their turn), to the side it was on at the substep's start.
+    With `reaction`, each push also moves the triangle's vertices the opposite way by their
+    barycentric weights (accumulated in `react`, which apply_dx adds), so that a push conserves
+    momentum as a contact force would.
     Only projections inside a triangle count, never onto an edge or corner. Vertices on an island
     being moved back through the cloth (`untangling`, gslc.sim.untangle) neither push nor are
     pushed: contact would hold them on the wrong side they are leaving."""
@@ -344,7 +347,6 @@ def self_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], tri: wp.array[
         return
     p = x[i]
     acc = wp.vec3(0.0)
-    pushes = float(0.0)
     for k in range(n_cand[i]):
         f = cand[i, k]
         a = tri[3 * f]
@@ -372,10 +374,12 @@ def self_contact(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], tri: wp.array[
         pq = x_prev[a] * bary[0] + x_prev[b] * bary[1] + x_prev[c] * bary[2]
         pn = wp.cross(x_prev[b] - x_prev[a], x_prev[c] - x_prev[a])
         side = wp.where(wp.dot(x_prev[i] - pq, pn) < 0.0, -1.0, 1.0)
-        acc = acc + nrm * (side * 0.5 * (radius - dist))
-        pushes = pushes + 1.0
-    if mean != 0 and pushes > 1.0:
-        acc = acc / pushes
+        push = nrm * (side * 0.5 * (radius - dist))
+        acc = acc + push
+        if reaction != 0:
+            wp.atomic_add(react, a, -bary[0] * push)
+            wp.atomic_add(react, b, -bary[1] * push)
+            wp.atomic_add(react, c, -bary[2] * push)
     dx[i] = acc
 
 
@@ -395,10 +399,11 @@ def push_without_kick(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], i: int, t
 
 
 @wp.kernel
-def apply_dx(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], dx: wp.array[wp.vec3], vgar: wp.array[int],
+def apply_dx(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], dx: wp.array[wp.vec3], react: wp.array[wp.vec3],
+             vgar: wp.array[int],
              keep_tangential: wp.array[float]):
     i = wp.tid()
-    d = dx[i]
+    d = dx[i] + react[i]
     length = wp.length(d)
     if length > 0.0:
         push_without_kick(x, x_prev, i, x[i] + d, d / length, keep_tangential[vgar[i]])

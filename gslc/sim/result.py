@@ -77,12 +77,12 @@ class SimConfig:
     frame_margin: float = 1.0  # cm a vertex may move in a frame: reach of the once-a-frame broad phases
     self_thickness: float = 0.3  # cm between cloth layers
     self_collision: bool = True
-    # a vertex within the thickness of several candidate triangles (a gathered or folded layer
-    # below it) moves by the mean of their pushes instead of their sum, which can exceed the
-    # overlap: at 3 cm on the CPU the sum kept the lower tiers of rand_YW43S001R2 swaying to
-    # frame 2,400 and the mean lets it settle by frame 668; at 1 cm on the GPU it settled no tiered
-    # skirt and drapes 150/164 against 151 (bench/RESULTS.md), so it is off
-    self_contact_mean: bool = False
+    # each push of a vertex out of a layer moves the triangle it was in by the opposite amount (by
+    # its barycentric weights), as a contact force would: without, the pushed vertex alone moved,
+    # the fabric pulled its neighbours after it every substep, and at 3 cm on the CPU the tiers of
+    # rand_YW43S001R2 swayed to frame 2,400 (static at 583 with it; rand_9TRJ7O6YU3 a success at
+    # 603); off until measured at 1 cm (bench/RESULTS.md)
+    layer_reaction: bool = False
     self_friction: float = 0.5  # share of a contacting vertex's tangential velocity lost per substep
     # from frame late_frames on: a garment still going then hangs in place, and what keeps layered
     # skirts above the static threshold is the lower tiers jittering on each other (0.03–0.05 cm a

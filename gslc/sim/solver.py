@@ -269,6 +269,7 @@ class BatchSolver:
         self.friction = _wp(self.h_friction, float, d)
         self.h_self_keep = np.full(n, 1.0 - cfg.self_friction, np.float32)
         self.self_keep = _wp(self.h_self_keep, float, d)
+        self.react = wp.zeros(len(x), dtype=wp.vec3, device=d)  # layer_reaction's pushes (all 0 without)
         self.stats = wp.zeros((n, 4), dtype=float, device=d)
         self.states = [GarmentState(int(counts[g]), len(c.seam_pairs) > 0, bool(c.attached.any()))
                        for g, c in enumerate(cloths)]
@@ -351,10 +352,12 @@ class BatchSolver:
             wp.launch(K.hold_attached, n, [self.x, self.target_y, self.attached, self.vgar, self.active,
                                            self.attach_on], device=d)
             if cfg.self_collision:
+                if cfg.layer_reaction:
+                    self.react.zero_()
                 wp.launch(K.self_contact, n, [self.x, self.x_prev, self.tri, self.cand, self.n_cand,
-                                              cfg.self_thickness, self.untangling, int(cfg.self_contact_mean),
-                                              self.dx], device=d)
-                wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, self.vgar, self.self_keep], device=d)
+                                              cfg.self_thickness, self.untangling, int(cfg.layer_reaction),
+                                              self.dx, self.react], device=d)
+                wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, self.react, self.vgar, self.self_keep], device=d)
             if cfg.untangle_frames > 0:
                 wp.launch(K.untangle_step, n, [self.x, self.x_prev, self.untangle_dir, self.untangling,
                                                self.reach_left, cfg.untangle_speed * dt, self.near, self.plane_p,
