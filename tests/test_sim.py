@@ -925,12 +925,14 @@ def test_untangling_removes_crossings_that_contact_keeps(frames, reach, freed):
 def test_layer_pushes_move_the_triangle_back_with_layer_reaction():
     """A vertex 0.05 cm above a layer's triangle is pushed up by half its 0.25 cm overlap; with
     `layer_reaction` the triangle's vertices move down by the same amount split by the vertex's
-    barycentric weights (momentum kept, as a contact force would), and without it they stay."""
+    barycentric weights (momentum kept, as a contact force would), without it they stay, and
+    where the triangle lies on the body (its vertices near it, the body's normal up) the body
+    takes the reaction: it does not push the layer into the body."""
     from gslc.sim import kernels as K
 
     x = np.array([[0.0, 0.0, 0.0], [-1.0, -1.0, -0.05], [2.0, -1.0, -0.05], [-1.0, 2.0, -0.05]], np.float32)
     moved = {}
-    for reaction in (0, 1):
+    for reaction, on_body in ((0, 0), (1, 0), (1, 1)):
         xs = wp.array(x, dtype=wp.vec3, device="cpu")
         prev = wp.array(x, dtype=wp.vec3, device="cpu")
         dx = wp.zeros(len(x), dtype=wp.vec3, device="cpu")
@@ -938,17 +940,20 @@ def test_layer_pushes_move_the_triangle_back_with_layer_reaction():
         cand = np.full((len(x), 8), -1, dtype=np.int32)
         cand[0, 0] = 0
         n_cand = np.array([1, 0, 0, 0], np.int32)
+        near = np.array([0, on_body, on_body, on_body], np.int32)
+        up = np.tile(np.array([0.0, 0.0, 1.0], np.float32), (len(x), 1))
         wp.launch(K.self_contact, len(x), [xs, prev, wp.array(np.array([1, 2, 3], np.int32), device="cpu"),
                                            wp.array(cand, device="cpu"), wp.array(n_cand, device="cpu"), 0.3,
                                            wp.zeros(len(x), dtype=int, device="cpu"), reaction, dx, react],
                   device="cpu")
         wp.launch(K.apply_dx, len(x), [xs, prev, dx, react, wp.zeros(len(x), dtype=int, device="cpu"),
-                                       wp.ones(1, dtype=float, device="cpu")], device="cpu")
-        moved[reaction] = xs.numpy() - x
+                                       wp.ones(1, dtype=float, device="cpu"), wp.array(near, device="cpu"),
+                                       wp.array(up, dtype=wp.vec3, device="cpu")], device="cpu")
+        moved[reaction, on_body] = xs.numpy() - x
     push = (0.3 - 0.05) / 2
-    for reaction in (0, 1):
-        assert moved[reaction][0] == pytest.approx([0, 0, push], abs=1e-5)
-    assert np.abs(moved[0][1:]).max() == 0
+    for case in moved:
+        assert moved[case][0] == pytest.approx([0, 0, push], abs=1e-5)
+    assert np.abs(moved[0, 0][1:]).max() == 0 and np.abs(moved[1, 1][1:]).max() == 0
     bary = np.array([1 / 3, 1 / 3, 1 / 3])  # (0, 0) in the triangle (-1,-1), (2,-1), (-1,2)
-    assert moved[1][1:, 2] == pytest.approx(-push * bary, abs=1e-5)
-    assert moved[1][:, 2].sum() == pytest.approx(0, abs=1e-5) and np.abs(moved[1][:, :2]).max() < 1e-6
+    assert moved[1, 0][1:, 2] == pytest.approx(-push * bary, abs=1e-5)
+    assert moved[1, 0][:, 2].sum() == pytest.approx(0, abs=1e-5) and np.abs(moved[1, 0][:, :2]).max() < 1e-6

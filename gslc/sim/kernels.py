@@ -400,10 +400,16 @@ def push_without_kick(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], i: int, t
 
 @wp.kernel
 def apply_dx(x: wp.array[wp.vec3], x_prev: wp.array[wp.vec3], dx: wp.array[wp.vec3], react: wp.array[wp.vec3],
-             vgar: wp.array[int],
-             keep_tangential: wp.array[float]):
+             vgar: wp.array[int], keep_tangential: wp.array[float], near: wp.array[int],
+             plane_n: wp.array[wp.vec3]):
+    """Move each vertex by its layer push and its share of the reactions (self_contact). The body
+    takes a reaction towards it: a layer lying on the body is not pushed into it (rand_XKACL0QM0G
+    ended 0.29 cm inside at 3 cm with the whole reaction, 0.18 without)."""
     i = wp.tid()
-    d = dx[i] + react[i]
+    r = react[i]
+    if near[i] != 0:
+        r = r - plane_n[i] * wp.min(wp.dot(r, plane_n[i]), 0.0)
+    d = dx[i] + r
     length = wp.length(d)
     if length > 0.0:
         push_without_kick(x, x_prev, i, x[i] + d, d / length, keep_tangential[vgar[i]])

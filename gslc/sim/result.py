@@ -81,7 +81,8 @@ class SimConfig:
     # its barycentric weights), as a contact force would: without, the pushed vertex alone moved,
     # the fabric pulled its neighbours after it every substep, and at 3 cm on the CPU the tiers of
     # rand_YW43S001R2 swayed to frame 2,400 (static at 583 with it; rand_9TRJ7O6YU3 a success at
-    # 603); off until measured at 1 cm (bench/RESULTS.md)
+    # 603; at 1 cm both and rand_MU0ZJ4O99P drape); the body takes a reaction towards it
+    # (kernels.apply_dx); off until a GPU pass measures it (bench/RESULTS.md)
     layer_reaction: bool = False
     self_friction: float = 0.5  # share of a contacting vertex's tangential velocity lost per substep
     # from frame late_frames on: a garment still going then hangs in place, and what keeps layered

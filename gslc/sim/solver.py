@@ -357,7 +357,8 @@ class BatchSolver:
                 wp.launch(K.self_contact, n, [self.x, self.x_prev, self.tri, self.cand, self.n_cand,
                                               cfg.self_thickness, self.untangling, int(cfg.layer_reaction),
                                               self.dx, self.react], device=d)
-                wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, self.react, self.vgar, self.self_keep], device=d)
+                wp.launch(K.apply_dx, n, [self.x, self.x_prev, self.dx, self.react, self.vgar, self.self_keep,
+                                          self.near, self.plane_n], device=d)
             if cfg.untangle_frames > 0:
                 wp.launch(K.untangle_step, n, [self.x, self.x_prev, self.untangle_dir, self.untangling,
                                                self.reach_left, cfg.untangle_speed * dt, self.near, self.plane_p,
