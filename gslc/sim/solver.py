@@ -132,7 +132,7 @@ class BatchSolver:
         n = len(cloths)
         counts = np.array([c.n_vertices for c in cloths])
         starts = np.concatenate([[0], np.cumsum(counts)])
-        self.starts = starts
+        self.starts = starts.tolist()  # Python ints: a Warp slice bound must be one (its pointer arithmetic)
         vgar = np.repeat(np.arange(n), counts)
         x = np.concatenate([c.positions for c in cloths])
         faces = np.concatenate([c.faces + starts[g] for g, c in enumerate(cloths)])
@@ -468,15 +468,13 @@ class BatchSolver:
                 s.closing_frames = frame
                 s.phase = "held" if s.has_attachments else "free"
                 a, b = self.starts[g], self.starts[g + 1]
-                # this garment's slice only (a batch is ~1M vertices); Python ints: a NumPy integer
-                # slice bound gives the view a pointer numpy() cannot read
-                sewn_y = self.x[int(a):int(b)].numpy()[:, 1]
+                sewn_y = self.x[a:b].numpy()[:, 1]  # this garment's slice only: a batch is ~1M vertices
                 s.sewn_height = float(np.median(sewn_y))
                 if s.has_attachments:
                     # hold the labelled seams at the height the sewing left them: holding them at
                     # their flat-pattern height would keep a seam open between two labelled edges
                     # placed at different heights
-                    self.target_y[int(a):int(b)].assign(np.ascontiguousarray(sewn_y))
+                    self.target_y[a:b].assign(np.ascontiguousarray(sewn_y))
                 self.h_closing[g], self.h_gravity[g] = 0, 1.0
                 self.h_friction[g] = cfg.friction if gap <= cfg.open_seam_gap else cfg.open_seam_friction
                 self.h_attach[g] = 1 if s.has_attachments else 0
@@ -507,7 +505,7 @@ class BatchSolver:
     def _strain_ok(self, g: int) -> bool:
         a, b = self.starts[g], self.starts[g + 1]
         c = self.cloths[g]
-        return torn_edges(self.x[int(a):int(b)].numpy(), c.edges, c.edge_rest, self.cfg) <= self.cfg.explosion_edges * len(c.edges)
+        return torn_edges(self.x[a:b].numpy(), c.edges, c.edge_rest, self.cfg) <= self.cfg.explosion_edges * len(c.edges)
 
     def _find_crossings(self, garments):
         """kernels.self_crossings over these garments' edges (BVHs refitted first) into edge_face:
@@ -538,7 +536,7 @@ class BatchSolver:
         cfg = self.cfg
         self._find_crossings(garments)
         for g in garments:
-            a, b = int(self.starts[g]), int(self.starts[g + 1])  # Python ints: a Warp slice's pointer arithmetic
+            a, b = self.starts[g], self.starts[g + 1]
             s = self.states[g]
             crossed = self.edge_face[int(self.edge_starts[g]):int(self.edge_starts[g + 1])].numpy()
             n_crossed = int((crossed >= 0).sum())
