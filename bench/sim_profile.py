@@ -59,24 +59,20 @@ def wrapped(owner, attr, around):
         setattr(owner, attr, real)
 
 
-def solvable(garments, resolution, cfg):
-    """(names, cloths) of the garments drape_many would solve: lowered as bench/sim.py lowers them,
-    validated and built as drape_many does; the others are named on stdout and left out."""
-    from gslc.sim.cloth import build_cloth, validate
+def solvable_cloths(garments, resolution, cfg):
+    """(names, cloths) of the garments drape_many would solve, lowered as bench/sim.py lowers them;
+    the others are named on stdout and left out."""
+    from gslc.sim import solvable
 
     meshes, _ = lower_all(garments, resolution)
     names, cloths = [], []
     for (name, _), mesh in zip(garments, meshes):
-        problem = f"{type(mesh).__name__}: {mesh}" if isinstance(mesh, Exception) else validate(mesh)
-        if problem is None:
-            try:
-                cloths.append(build_cloth(mesh, cfg.attachment_labels,
-                                          sewing_attachment_labels=cfg.sewing_attachment_labels))
-                names.append(name)
-                continue
-            except Exception as e:  # noqa: BLE001 (drape_many reports these as crashes too)
-                problem = f"building constraints: {type(e).__name__}: {e}"
-        print(f"left out {name} (drape_many: crashes): {problem}")
+        cloth, problem = solvable(mesh, cfg)
+        if cloth is None:
+            print(f"left out {name} (drape_many: crashes): {problem}")
+        else:
+            names.append(name)
+            cloths.append(cloth)
     return names, cloths
 
 
@@ -164,7 +160,7 @@ def main():
         garments = sorted(load_garments(args.garments), key=lambda ng: ng[0])[:args.batch]
     else:
         garments = load_garments(args.garments, only=[args.garment])
-    names, cloths = solvable(garments, args.resolution, cfg)
+    names, cloths = solvable_cloths(garments, args.resolution, cfg)
     if not cloths:
         sys.exit("no garment to profile")
     sync = lambda: wp.synchronize_device(device)  # noqa: E731

@@ -141,7 +141,7 @@ class TokenCounter:
     def _before_digit(self, stretch: str) -> int | None:
         """The tokens of `stretch`'s pieces where a digit follows it: those of stretch + "0" but "0"."""
         n = self._pieces_count(stretch + "0")
-        return None if n is None else n - self._piece_counts["0"]
+        return None if n is None else n - self._digit_count
 
 
 def _total(keys: list[str], memo: dict) -> int | None:

@@ -67,8 +67,6 @@ def drape_many(meshes: Sequence[BoxMesh | Exception], body: Body | None = None, 
     `time_s` of a batched garment is the wall clock from its first solve to its end.
     `on_result(index, result)` is called as each garment finishes (in the order they finish), so a
     caller can write outputs as they come."""
-    from .cloth import build_cloth, validate
-
     cfg = config or SimConfig()
     body = body or mannequin()
     names = list(names) if names is not None else [f"garment{i}" for i in range(len(meshes))]
@@ -82,15 +80,11 @@ def drape_many(meshes: Sequence[BoxMesh | Exception], body: Body | None = None, 
 
     waiting = collections.deque()
     for k, mesh in enumerate(meshes):
-        problem = f"{type(mesh).__name__}: {mesh}" if isinstance(mesh, Exception) else validate(mesh)
-        if problem is None:
-            try:
-                waiting.append((k, mesh, build_cloth(mesh, cfg.attachment_labels,
-                                                     sewing_attachment_labels=cfg.sewing_attachment_labels), None))
-                continue
-            except Exception as e:  # a mesh the constraint builder cannot take: report, don't raise
-                problem = f"building constraints: {type(e).__name__}: {e}"
-        deliver(k, _crashed(names[k], problem, dev, mesh))
+        cloth, problem = solvable(mesh, cfg)
+        if cloth is None:
+            deliver(k, _crashed(names[k], problem, dev, mesh))
+        else:
+            waiting.append((k, mesh, cloth, None))
     batch_size = max(1, batch_size)
     running = []  # (index, mesh, cloth, Carried or None)
     while waiting or running:
@@ -99,6 +93,20 @@ def drape_many(meshes: Sequence[BoxMesh | Exception], body: Body | None = None, 
         running = _solve(running, body, cfg, dev, names, max_frames, progress, deliver,
                          until_active=len(running) // 2)
     return results
+
+
+def solvable(mesh: BoxMesh | Exception, cfg: SimConfig):
+    """(its Cloth, None) for a mesh the solver can take, else (None, why): what drape_many
+    reports as `crashes` (an Exception in place of the mesh, e.g. from lowering, is one)."""
+    from .cloth import build_cloth, validate
+
+    problem = f"{type(mesh).__name__}: {mesh}" if isinstance(mesh, Exception) else validate(mesh)
+    if problem is not None:
+        return None, problem
+    try:
+        return build_cloth(mesh, cfg.attachment_labels, sewing_attachment_labels=cfg.sewing_attachment_labels), None
+    except Exception as e:  # a mesh the constraint builder cannot take: report, don't raise
+        return None, f"building constraints: {type(e).__name__}: {e}"
 
 
 def _crashed(name, problem, device, mesh=None) -> DrapeResult:
