@@ -172,7 +172,9 @@ def main():
           f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     rows = []
     grouping = S.MAX_GROUP
-    runs = [(int(k), grouping) for k in args.iterations.split(",")] + [(cfg.iterations, 0)]
+    # the protocol's sweep count always among them: its run times the parts and the activities
+    sweeps = sorted({int(k) for k in args.iterations.split(",")} | {cfg.iterations})
+    runs = [(k, grouping) for k in sweeps] + [(cfg.iterations, 0)]
     for iterations, S.MAX_GROUP in runs:  # MAX_GROUP 0: a launch per colour (solver.grouped_tail)
         c = dataclasses.replace(cfg, iterations=iterations)
         t = time.perf_counter()
